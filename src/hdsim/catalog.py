@@ -1,0 +1,47 @@
+"""Every named controller, assembled from the registries of parts (SPEC sections 1, 4, 5)."""
+
+from __future__ import annotations
+
+from hdsim.config import Config
+from hdsim.controllers.adaptive import AdaptiveController
+from hdsim.controllers.base import CONTROLLERS, Controller
+from hdsim.controllers.bases import make_basis
+from hdsim.controllers.network import Network
+from hdsim.controllers.openloop import OpenLoop
+from hdsim.controllers.pi import PIDController
+from hdsim.structural import STRUCTURAL
+
+
+def make_controller(name: str, config: Config, motor: int) -> Controller:
+    """The controller ``name`` for motor 1 or 2."""
+    return CONTROLLERS.get(name)(config, motor)
+
+
+def _adaptive(basis_kind: str, rule: str, layout: str = "dyadic"):
+    def build(config: Config, motor: int) -> Controller:
+        p = config.plant
+        basis = make_basis(basis_kind, config.network, layout)
+        f_max = p.amplifier_limit / p.amplifier_gain          # V: most the amplifier can give
+        network = Network(basis, p.encoder_counts, f_max)
+        rule_params = getattr(config, rule)
+        structural = STRUCTURAL.get(rule)(rule_params, config.sim.ctrl_dt)
+        return AdaptiveController(config.adaptive, network, structural, config.sim.ctrl_dt,
+                                  p.counts_per_rad)
+
+    return build
+
+
+for _kind in ("wavelet", "rbf", "fourier"):
+    CONTROLLERS.add(f"static-{_kind}")(_adaptive(_kind, "static"))
+    CONTROLLERS.add(f"fuzzy-{_kind}")(_adaptive(_kind, "fuzzy"))
+CONTROLLERS.add("sanner-wavelet")(_adaptive("wavelet", "sanner", layout="uniform"))
+
+
+@CONTROLLERS.add("pi")
+def _pi(config: Config, motor: int) -> Controller:
+    return PIDController(config.pi, config.sim.ctrl_dt)
+
+
+@CONTROLLERS.add("openloop")
+def _openloop(config: Config, motor: int) -> Controller:
+    return OpenLoop(config.openloop, motor)

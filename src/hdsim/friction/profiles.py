@@ -1,0 +1,126 @@
+"""Position-periodic Coulomb friction profiles f_p(q_m), 2π-periodic in the motor angle.
+
+A profile is given in DAC-volt equivalents, like the thesis's identified values: the
+torque is f_p · 3K_m/R_0. Either as Fourier coefficients or as samples over one revolution
+(a measured curve, interpolated periodically).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from hdsim.params import ConfigError, bounded
+from hdsim.registry import Registry
+
+TWO_PI = 2.0 * np.pi
+
+
+@dataclass(frozen=True)
+class ProfileParams:
+    name: str = "default"                    # a shipped profile, or "fourier" / "samples"
+    mean: float = bounded(0.5, lo=0.0)       # V, mean Coulomb level
+    ripple: float = bounded(0.3, lo=0.0, hi=0.95)  # peak |f_p − mean| / mean
+    cos: tuple[float, ...] = ()              # "fourier": a_n of cos(n q), n = 1.. (V)
+    sin: tuple[float, ...] = ()              # "fourier": b_n of sin(n q), n = 1.. (V)
+    samples: tuple[float, ...] = ()          # "samples": f_p at q = 2πk/K, k = 0..K−1 (V)
+
+    def check(self, prefix: str = "friction.profile") -> None:
+        if self.name == "samples":
+            if len(self.samples) < 4:
+                raise ConfigError(f"config key '{prefix}.samples': need at least 4 samples")
+            if min(self.samples) < 0:
+                raise ConfigError(f"config key '{prefix}.samples': friction must be >= 0")
+        elif self.name == "fourier":
+            if not self.cos and not self.sin:
+                raise ConfigError(f"config key '{prefix}.cos': give cos and/or sin coefficients")
+        elif self.name not in PROFILES:
+            choices = ", ".join(PROFILES.names() + ["fourier", "samples"])
+            raise ConfigError(f"config key '{prefix}.name': unknown {self.name!r}; choices: {choices}")
+
+
+class Profile:
+    """f_p(q) in volts, evaluated on any array of motor angles (rad)."""
+
+    def __init__(self, cos: np.ndarray, sin: np.ndarray, mean: float,
+                 samples: np.ndarray | None = None):
+        self.mean = float(mean)
+        self.cos = np.asarray(cos, float)
+        self.sin = np.asarray(sin, float)
+        self.samples = None if samples is None else np.asarray(samples, float)
+        if self.samples is not None and not np.all(np.isfinite(self.samples)):
+            raise ConfigError("config key 'friction.profile.samples': not finite")
+        if not (np.all(np.isfinite(self.cos)) and np.all(np.isfinite(self.sin))):
+            raise ConfigError("config key 'friction.profile': coefficients not finite")
+        grid = np.linspace(0.0, TWO_PI, 2048, endpoint=False)
+        if np.min(self(grid)) < 0.0:
+            raise ConfigError("config key 'friction.profile': f_p must stay >= 0 everywhere")
+
+    def __call__(self, q: np.ndarray | float) -> np.ndarray:
+        q = np.asarray(q, float)
+        if self.samples is not None:
+            k = len(self.samples)
+            pos = np.mod(q, TWO_PI) / TWO_PI * k
+            i0 = np.floor(pos).astype(int) % k
+            w = pos - np.floor(pos)
+            return (1.0 - w) * self.samples[i0] + w * self.samples[(i0 + 1) % k]
+        n = np.arange(1, max(len(self.cos), len(self.sin)) + 1)
+        a = np.zeros(len(n))
+        b = np.zeros(len(n))
+        a[: len(self.cos)] = self.cos
+        b[: len(self.sin)] = self.sin
+        nq = np.multiply.outer(q, n)
+        return self.mean + np.cos(nq) @ a + np.sin(nq) @ b
+
+
+PROFILES: Registry = Registry("friction profile")
+
+# Shapes (relative amplitude, phase) per harmonic; each is scaled to the requested ripple.
+_SHAPES = {
+    # twice per revolution (wave generator) dominates, with 1×, 3×, 4×, 6× terms (SPEC 3)
+    "default": {1: (0.25, 0.4), 2: (1.0, 0.0), 3: (0.2, 1.1), 4: (0.3, 2.0), 6: (0.15, 0.7)},
+    "smooth": {2: (1.0, 0.0)},
+}
+
+
+def _fourier_shape(shape: dict[int, tuple[float, float]], mean: float, ripple: float):
+    n = max(shape)
+    cos, sin = np.zeros(n), np.zeros(n)
+    for k, (amp, phase) in shape.items():
+        cos[k - 1], sin[k - 1] = amp * np.cos(phase), -amp * np.sin(phase)
+    grid = np.linspace(0.0, TWO_PI, 4096, endpoint=False)
+    peak = np.max(np.abs(Profile(cos, sin, 0.0 + 10.0)(grid) - 10.0))
+    scale = ripple * mean / peak
+    return cos * scale, sin * scale
+
+
+@PROFILES.add("default")
+def _default(p: ProfileParams) -> Profile:
+    cos, sin = _fourier_shape(_SHAPES["default"], p.mean, p.ripple)
+    return Profile(cos, sin, p.mean)
+
+
+@PROFILES.add("smooth")
+def _smooth(p: ProfileParams) -> Profile:
+    cos, sin = _fourier_shape(_SHAPES["smooth"], p.mean, p.ripple)
+    return Profile(cos, sin, p.mean)
+
+
+@PROFILES.add("bump")
+def _bump(p: ProfileParams) -> Profile:
+    """The smooth profile plus a sharp local bump (a damaged tooth), as 1440 samples."""
+    q = np.linspace(0.0, TWO_PI, 1440, endpoint=False)
+    base = _smooth(p)(q)
+    centre, width = np.deg2rad(200.0), np.deg2rad(3.0)
+    d = np.angle(np.exp(1j * (q - centre)))
+    bump = p.ripple * p.mean * np.exp(-0.5 * (d / width) ** 2)
+    return Profile((), (), p.mean, samples=base + bump)
+
+
+def make_profile(p: ProfileParams) -> Profile:
+    if p.name == "fourier":
+        return Profile(p.cos, p.sin, p.mean)
+    if p.name == "samples":
+        return Profile((), (), float(np.mean(p.samples)), samples=np.array(p.samples))
+    return PROFILES.get(p.name)(p)

@@ -1,0 +1,63 @@
+"""Load models/five_link.xml and inject PlantParams by name (ids looked up once)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import mujoco
+import numpy as np
+
+from hdsim import MODEL_PATH
+from hdsim.plant.params import PlantParams
+
+MOTORS = (1, 2)
+
+
+@dataclass
+class ModelIds:
+    rotor_dof: np.ndarray      # dof index of rotor_1, rotor_2
+    rotor_qpos: np.ndarray     # qpos index of rotor_1, rotor_2
+    link_dof: np.ndarray       # dof index of link_1, link_2
+    link_qpos: np.ndarray
+    actuator: np.ndarray       # motor_1, motor_2
+    tip_site: int
+    loop_eq: int
+
+
+def load_model(params: PlantParams, path=MODEL_PATH) -> tuple[mujoco.MjModel, ModelIds]:
+    """Compile the five-bar and write the plant parameters into it."""
+    if not path.exists():
+        raise FileNotFoundError(f"model file not found: {path}")
+    model = mujoco.MjModel.from_xml_path(str(path))
+    ids = ModelIds(
+        rotor_dof=np.array([model.joint(f"rotor_{i}").dofadr[0] for i in MOTORS]),
+        rotor_qpos=np.array([model.joint(f"rotor_{i}").qposadr[0] for i in MOTORS]),
+        link_dof=np.array([model.joint(f"link_{i}").dofadr[0] for i in MOTORS]),
+        link_qpos=np.array([model.joint(f"link_{i}").qposadr[0] for i in MOTORS]),
+        actuator=np.array([model.actuator(f"motor_{i}").id for i in MOTORS]),
+        tip_site=model.site("tip").id,
+        loop_eq=model.equality("loop").id,
+    )
+    for i in MOTORS:
+        rotor = model.body(f"rotor_{i}").id
+        model.body_inertia[rotor] = params.rotor_inertia  # hinge about z: only izz acts
+        tendon = model.tendon(f"flexspline_{i}").id
+        model.tendon_stiffness[tendon] = params.flexspline_stiffness  # eq (1), (4)
+        model.tendon_damping[tendon] = params.flexspline_damping
+        adr = model.tendon_adr[tendon]
+        model.wrap_prm[adr] = 1.0 / params.gear_ratio  # L = q_m/N − q_l: r_g read as 1/N
+        model.wrap_prm[adr + 1] = -1.0
+        act = model.actuator(f"motor_{i}").id
+        model.actuator_ctrlrange[act] = (-params.amplifier_limit, params.amplifier_limit)
+    model.body_mass[model.body("end_effector").id] = params.end_effector_mass
+    return model, ids
+
+
+def loop_gap(model: mujoco.MjModel, data: mujoco.MjData) -> float:
+    """Distance (m) between the two distal tips that the loop constraint joins."""
+    eq = model.equality("loop").id
+    b1, b2 = model.eq_obj1id[eq], model.eq_obj2id[eq]
+    a1, a2 = model.eq_data[eq, 0:3], model.eq_data[eq, 3:6]
+    p1 = data.xpos[b1] + data.xmat[b1].reshape(3, 3) @ a1
+    p2 = data.xpos[b2] + data.xmat[b2].reshape(3, 3) @ a2
+    return float(np.linalg.norm(p1 - p2))

@@ -1,0 +1,1 @@
+"""The simulator, its scores and the files every run leaves."""

@@ -1,0 +1,142 @@
+"""The 1 kHz control loop over the plant: one controller per motor, ZOH, physics substeps.
+
+``simulate`` returns a ``Run`` holding the time series of SPEC section 6, the node events
+and periodic network snapshots. A non-finite state, a loop gap past tolerance or a MuJoCo
+warning stops the run at once; the run keeps what it had and says why.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from hdsim.catalog import make_controller
+from hdsim.config import Config
+from hdsim.controllers.reference import ReferenceModel
+from hdsim.plant import Encoder, Plant
+
+SERIES = ("e_counts", "u_V", "u_k_V", "u_a_V", "u_sl_V", "m", "n_nodes", "x_counts",
+          "x_m_counts", "q_m_rad", "v_est_rad_s", "v_true_rad_s", "resistance_ohm")
+SNAPSHOT_PERIOD_S = 0.1
+
+
+@dataclass
+class Run:
+    controller: str
+    seed: int
+    config: Config
+    t_s: np.ndarray                              # (steps,)
+    series: dict[str, np.ndarray]                # name → (steps, 2)
+    loop_gap_m: np.ndarray                       # (steps,)
+    tip_xy_m: np.ndarray                         # (steps, 2)
+    events: list[list[tuple]]                    # per motor: network events
+    snapshots: list[dict] = field(default_factory=list)  # t_s, active (2, n), weights, c0
+    node_position_deg: np.ndarray | None = None  # per node of the networks, or None
+    node_level: np.ndarray | None = None
+    diverged: str | None = None                  # why the run stopped early, or None
+    final_estimates: list[dict] = field(default_factory=list)  # per motor: f̂_p on a grid
+
+    @property
+    def duration(self) -> float:
+        return float(self.t_s[-1] + self.config.sim.ctrl_dt) if len(self.t_s) else 0.0
+
+
+def _true_weights_grid(points: int = 360) -> np.ndarray:
+    return np.linspace(0.0, 2.0 * math.pi, points, endpoint=False)
+
+
+def simulate(config: Config, controller: str, *,
+             progress: Callable[[int, int], None] | None = None) -> Run:
+    """Run ``controller`` on both motors for config.sim.duration seconds."""
+    sim, p = config.sim, config.plant
+    rng = np.random.default_rng(sim.seed)
+    plant = Plant(p, config.friction, sim)
+    plant.reset(rng)
+    ctrls = [make_controller(controller, config, motor) for motor in (1, 2)]
+    for c in ctrls:
+        c.reset(rng)
+    signs = (1.0, -1.0 if config.reference.mirror_motor_2 else 1.0)
+    refs = [ReferenceModel(config.reference, sim.ctrl_dt, p.encoder_counts, s) for s in signs]
+    encoder = Encoder(p.encoder_counts, sim.ctrl_dt, p.velocity_switch_counts,
+                      p.velocity_timeout)
+    encoder.reset(plant.q_motor.copy())
+
+    steps = int(round(sim.duration / sim.ctrl_dt))
+    cpr = p.counts_per_rad
+    pitch = 1.0 / cpr
+    series = {name: np.zeros((steps, 2)) for name in SERIES}
+    t_s = np.arange(steps) * sim.ctrl_dt
+    gap = np.zeros(steps)
+    tip = np.zeros((steps, 2))
+    snapshots: list[dict] = []
+    snap_every = max(1, int(round(SNAPSHOT_PERIOD_S / sim.ctrl_dt)))
+    networks = [c.network for c in ctrls]
+    has_net = networks[0] is not None
+    u = np.zeros(2)
+    diverged = None
+    done = steps
+    tip_id = plant.ids.tip_site
+    for k in range(steps):
+        t = k * sim.ctrl_dt
+        q_true = plant.q_motor.copy()
+        count, vel = encoder.read(q_true, t)
+        for j in range(2):
+            ref = refs[j].sample(t)
+            c = ctrls[j]
+            u[j] = c(t, float(count[j]) * pitch, float(vel[j]), ref)
+            series["e_counts"][k, j] = count[j] - ref[0] * cpr
+            series["x_m_counts"][k, j] = ref[0] * cpr
+            series["u_k_V"][k, j], series["u_a_V"][k, j] = c.u_k, c.u_a
+            series["u_sl_V"][k, j], series["m"][k, j] = c.u_sl, c.m
+            series["n_nodes"][k, j] = networks[j].n_active if has_net else 0
+        series["u_V"][k] = u
+        series["x_counts"][k] = count
+        series["q_m_rad"][k] = q_true
+        series["v_est_rad_s"][k] = vel
+        series["v_true_rad_s"][k] = plant.v_motor
+        series["resistance_ohm"][k] = plant.resistance
+        if has_net and k % snap_every == 0:
+            snapshots.append({"t_s": t, "active": np.stack([n.active for n in networks]),
+                              "weights": np.stack([n.weights for n in networks]),
+                              "c0": np.array([n.c0 for n in networks])})
+        plant.step(u)
+        gap[k] = plant.loop_gap()
+        tip[k] = plant.data.site_xpos[tip_id, :2]
+        reason = _divergence(plant, gap[k], sim.max_loop_gap, u)
+        if reason is not None:
+            diverged = f"t = {t + sim.ctrl_dt:.3f} s: {reason}"
+            done = k + 1
+            break
+        if progress is not None and (k + 1) % 1000 == 0:
+            progress(k + 1, steps)
+    if progress is not None:
+        progress(steps, steps)
+
+    run = Run(controller=controller, seed=sim.seed, config=config, t_s=t_s[:done],
+              series={n: a[:done] for n, a in series.items()}, loop_gap_m=gap[:done],
+              tip_xy_m=tip[:done], events=[n.events if n else [] for n in networks],
+              snapshots=snapshots, diverged=diverged)
+    if has_net:
+        basis = networks[0].basis
+        run.node_position_deg = basis.position_deg
+        run.node_level = basis.level
+        grid = _true_weights_grid()
+        run.final_estimates = [{"q_rad": grid, "f_hat_V": n.estimate(grid),
+                                "f_true_V": plant.friction.profile(grid)} for n in networks]
+    return run
+
+
+def _divergence(plant: Plant, gap: float, max_gap: float, u: np.ndarray) -> str | None:
+    d = plant.data
+    if not (np.all(np.isfinite(d.qpos)) and np.all(np.isfinite(d.qvel))
+            and np.all(np.isfinite(u))):
+        return "non-finite state or input"
+    if gap > max_gap:
+        return f"loop gap {gap * 1e3:.3f} mm exceeds {max_gap * 1e3:.3f} mm"
+    if np.any(d.warning.number > 0):
+        which = int(np.argmax(d.warning.number > 0))
+        return f"MuJoCo warning {which}"
+    return None
