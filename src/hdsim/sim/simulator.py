@@ -21,6 +21,8 @@ from hdsim.plant import Encoder, Plant
 SERIES = ("e_counts", "u_V", "u_k_V", "u_a_V", "u_sl_V", "m", "n_nodes", "x_counts",
           "x_m_counts", "q_m_rad", "v_est_rad_s", "v_true_rad_s", "resistance_ohm")
 SNAPSHOT_PERIOD_S = 0.1
+ARM_PERIOD_S = 0.05
+ARM_BODIES = ("link_1", "distal_1", "end_effector", "distal_2", "link_2")  # the arm's polyline
 
 
 @dataclass
@@ -34,6 +36,8 @@ class Run:
     tip_xy_m: np.ndarray                         # (steps, 2)
     events: list[list[tuple]]                    # per motor: network events
     snapshots: list[dict] = field(default_factory=list)  # t_s, active (2, n), weights, c0
+    arm_t_s: np.ndarray | None = None            # times of arm_xyz_m
+    arm_xyz_m: np.ndarray | None = None          # (frames, 5, 3): base, elbow, tip, elbow, base
     node_position_deg: np.ndarray | None = None  # per node of the networks, or None
     node_level: np.ndarray | None = None
     diverged: str | None = None                  # why the run stopped early, or None
@@ -79,6 +83,9 @@ def simulate(config: Config, controller: str, *,
     diverged = None
     done = steps
     tip_id = plant.ids.tip_site
+    arm_ids = [plant.model.body(b).id for b in ARM_BODIES]
+    arm_every = max(1, int(round(ARM_PERIOD_S / sim.ctrl_dt)))
+    arm_t, arm_xyz = [], []
     for k in range(steps):
         t = k * sim.ctrl_dt
         q_true = plant.q_motor.copy()
@@ -105,6 +112,9 @@ def simulate(config: Config, controller: str, *,
         plant.step(u)
         gap[k] = plant.loop_gap()
         tip[k] = plant.data.site_xpos[tip_id, :2]
+        if k % arm_every == 0:
+            arm_t.append(t + sim.ctrl_dt)
+            arm_xyz.append(plant.data.xpos[arm_ids].copy())
         reason = _divergence(plant, gap[k], sim.max_loop_gap, u)
         if reason is not None:
             diverged = f"t = {t + sim.ctrl_dt:.3f} s: {reason}"
@@ -118,7 +128,8 @@ def simulate(config: Config, controller: str, *,
     run = Run(controller=controller, seed=sim.seed, config=config, t_s=t_s[:done],
               series={n: a[:done] for n, a in series.items()}, loop_gap_m=gap[:done],
               tip_xy_m=tip[:done], events=[n.events if n else [] for n in networks],
-              snapshots=snapshots, diverged=diverged)
+              snapshots=snapshots, diverged=diverged, arm_t_s=np.array(arm_t),
+              arm_xyz_m=np.array(arm_xyz).reshape(-1, len(ARM_BODIES), 3))
     if has_net:
         basis = networks[0].basis
         run.node_position_deg = basis.position_deg

@@ -1,0 +1,1 @@
+"""Experiments: thin scripts that assemble hdsim's parts and print."""

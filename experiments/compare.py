@@ -1,0 +1,198 @@
+"""The thesis's comparison (section 6.5) on the simulated robot.
+
+    python -m experiments.compare [--config FILE] [--duration S] [--seeds K] [--out DIR]
+                                  [--methods A,B,…] [--rerun off|save|spawn|connect[=URL]]
+
+Runs every method on the same plant, seed and reference, both motors, and prints the
+table with the thesis's values beside the simulated ones. Writes under DIR (default
+results/compare/): compare.csv, compare.md, config.yaml, figures/*.png, compare.rrd and
+runs/<method>/seed<k>/{timeseries.parquet, events.parquet, summary.json}.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import os
+import sys
+from concurrent.futures import ProcessPoolExecutor
+from pathlib import Path
+
+import numpy as np
+import yaml
+from tqdm import tqdm
+
+import hdsim.catalog  # noqa: F401  (registers the controllers)
+from hdsim.cli import Parser, UsageError, add_common, check_common, main_guard
+from hdsim.config import Config, read_yaml
+from hdsim.controllers.base import CONTROLLERS
+from hdsim.params import ConfigError, overlay
+
+DEFAULT_CONFIG = Path(__file__).parent / "configs" / "compare.yaml"
+# Section 6.5 of the thesis: PI index (eq 52, counts²) and average nodes of the last 20 s.
+THESIS = {
+    "fuzzy-wavelet": (25.82, 28.0),
+    "fuzzy-fourier": (90.43, 8.0),
+    "pi": (208.79, None),
+    "fuzzy-rbf": (683.6, 45.0),
+    "sanner-wavelet": (6993.4, 220.0),
+}
+CSV_COLUMNS = ("method", "seed", "motor", "pi_index", "avg_nodes_last20s", "max_abs_e_counts",
+               "sliding_fraction", "max_loop_gap_m", "diverged", "thesis_pi_index",
+               "thesis_avg_nodes")
+
+
+def read_compare_config(path: Path) -> tuple[Config, list[str], int]:
+    data = read_yaml(path)
+    section = data.pop("compare", {}) or {}
+    if not isinstance(section, dict):
+        raise ConfigError("config key 'compare': expected a mapping")
+    unknown = set(section) - {"methods", "seeds"}
+    if unknown:
+        raise ConfigError(f"config key 'compare.{sorted(unknown)[0]}': unknown; choices: methods, seeds")
+    methods = section.get("methods", list(THESIS))
+    if not isinstance(methods, list) or not all(isinstance(m, str) for m in methods) or not methods:
+        raise ConfigError("config key 'compare.methods': expected a list of controller names")
+    for m in methods:
+        if m not in CONTROLLERS:
+            raise ConfigError(f"config key 'compare.methods': unknown controller {m!r}; "
+                              f"choices: {', '.join(CONTROLLERS.names())}")
+    seeds = section.get("seeds", 1)
+    if isinstance(seeds, bool) or not isinstance(seeds, int) or seeds < 1:
+        raise ConfigError(f"config key 'compare.seeds': expected a whole number >= 1, got {seeds!r}")
+    return overlay(Config(), data), methods, seeds
+
+
+def _one(job: tuple[Config, str, int, Path]):
+    from hdsim.sim.io import write_run
+    from hdsim.sim.simulator import simulate
+
+    config, method, seed, out = job
+    config = overlay(config, {"sim": {"seed": seed}})
+    run = simulate(config, method)
+    write_run(run, out / "runs" / method / f"seed{seed}", with_config=False)
+    return method, seed, run
+
+
+def table_rows(runs: dict[tuple[str, int], object]) -> list[dict]:
+    from hdsim.sim.metrics import motor_metrics
+
+    rows = []
+    for (method, seed), run in runs.items():
+        for motor in (1, 2):
+            m = motor_metrics(run, motor)
+            thesis = THESIS.get(method, (None, None))
+            rows.append({"method": method, "seed": seed, "motor": motor,
+                         **{k: m[k] for k in CSV_COLUMNS[3:9]},
+                         "thesis_pi_index": thesis[0], "thesis_avg_nodes": thesis[1]})
+    return rows
+
+
+def summary_table(rows: list[dict], methods: list[str]) -> str:
+    """Markdown: per method the mean over seeds and motors beside the thesis."""
+
+    def fmt(v, digits=2):
+        return "—" if v is None or (isinstance(v, float) and not np.isfinite(v)) else f"{v:.{digits}f}"
+
+    lines = ["| method | PI index, thesis | PI index, sim (motor 1 / 2) | nodes, thesis "
+             "| nodes, sim | max abs e (counts) | sliding % | diverged |",
+             "|---|---|---|---|---|---|---|---|"]
+    for method in methods:
+        mine = [r for r in rows if r["method"] == method]
+        pi = [float(np.mean([r["pi_index"] for r in mine if r["motor"] == k])) for k in (1, 2)]
+        nodes = float(np.mean([r["avg_nodes_last20s"] for r in mine]))
+        emax = max(r["max_abs_e_counts"] for r in mine)
+        slide = 100 * float(np.mean([r["sliding_fraction"] for r in mine]))
+        div = sum(r["diverged"] for r in mine) // 2
+        thesis = THESIS.get(method, (None, None))
+        lines.append(f"| {method} | {fmt(thesis[0])} | {fmt(pi[0])} / {fmt(pi[1])} | "
+                     f"{fmt(thesis[1], 0)} | {fmt(nodes, 1)} | {fmt(emax, 1)} | {fmt(slide, 1)} | "
+                     f"{'yes (' + str(div) + ')' if div else 'no'} |")
+    return "\n".join(lines) + "\n"
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = Parser(prog="python -m experiments.compare", description=__doc__)
+    add_common(parser)
+    parser.add_argument("--seeds", type=int, help="seeds per method (default from the config)")
+    parser.add_argument("--methods", help="comma-separated controller names")
+    parser.add_argument("--workers", type=int, default=None, help="processes (default: cores)")
+
+    def body() -> int:
+        args = parser.parse_args(argv)
+        mode, url = check_common(args)
+        config, methods, seeds = read_compare_config(args.config or DEFAULT_CONFIG)
+        if args.methods is not None:
+            methods = [m.strip() for m in args.methods.split(",") if m.strip()]
+            for m in methods:
+                CONTROLLERS.get(m)
+            if not methods:
+                raise UsageError("--methods: expected at least one controller name")
+        if args.seeds is not None:
+            if args.seeds < 1:
+                raise UsageError(f"--seeds: expected a whole number >= 1, got {args.seeds}")
+            seeds = args.seeds
+        if args.duration is not None:
+            config = overlay(config, {"sim": {"duration": args.duration}})
+        workers = args.workers or os.cpu_count() or 1
+        if workers < 1:
+            raise UsageError(f"--workers: expected a whole number >= 1, got {workers}")
+        out = args.out or Path("results") / "compare"
+        return compare(config, methods, seeds, out, mode, url, workers)
+
+    return main_guard(body)
+
+
+def compare(config: Config, methods: list[str], seeds: int, out: Path, mode: str,
+            url: str | None, workers: int) -> int:
+    from hdsim.sim.io import write_text
+    from hdsim.viz.figures import all_figures
+    from hdsim.viz.recording import log_run, open_recording
+
+    base_seed = config.sim.seed
+    jobs = [(config, m, base_seed + k, out) for m in methods for k in range(seeds)]
+    runs: dict[tuple[str, int], object] = {}
+    bar = tqdm(total=len(jobs), desc="compare", unit="run", file=sys.stderr)
+    if workers > 1 and len(jobs) > 1:
+        with ProcessPoolExecutor(max_workers=min(workers, len(jobs))) as pool:
+            for method, seed, run in pool.map(_one, jobs):
+                runs[(method, seed)] = run
+                bar.update()
+    else:
+        for job in jobs:
+            method, seed, run = _one(job)
+            runs[(method, seed)] = run
+            bar.update()
+    bar.close()
+
+    rows = table_rows(runs)
+    buf = io.StringIO()
+    writer = csv.DictWriter(buf, fieldnames=CSV_COLUMNS, lineterminator="\n")
+    writer.writeheader()
+    writer.writerows(rows)
+    write_text(out / "compare.csv", buf.getvalue())
+    table = summary_table(rows, methods)
+    duration = config.sim.duration
+    header = (f"# hdsim compare\n\n{len(methods)} methods × {seeds} seed(s) from seed {base_seed}, "
+              f"{duration:g} s, both motors. PI index = mean e² in encoder counts (eq 52); "
+              f"nodes = mean active nodes of the last 20 s.\n\n")
+    write_text(out / "compare.md", header + table)
+    run_config = {"compare": {"methods": methods, "seeds": seeds}, **config.as_dict()}
+    write_text(out / "config.yaml", yaml.safe_dump(run_config, sort_keys=False))
+
+    first = {m: runs[(m, base_seed)] for m in methods}
+    all_figures(first, out / "figures")
+    rec = open_recording(mode, url, out / "compare.rrd" if mode != "off" else None, methods)
+    if rec is not None:
+        for m, run in first.items():
+            log_run(rec, run, m)
+    print(table, end="")
+    diverged = [f"{m} seed {s}: {r.diverged}" for (m, s), r in runs.items() if r.diverged]
+    for d in diverged:
+        print(f"diverged: {d}")
+    print(f"wrote {out}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

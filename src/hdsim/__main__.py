@@ -1,0 +1,59 @@
+"""``python -m hdsim run --controller NAME …``: one run, the per-run files of SPEC 6."""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+import hdsim.catalog  # noqa: F401  (registers the controllers)
+from hdsim.cli import Parser, UsageError, add_common, check_common, main_guard
+from hdsim.config import load_config
+from hdsim.controllers.base import CONTROLLERS
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = Parser(prog="python -m hdsim", description=__doc__)
+    sub = parser.add_subparsers(dest="command", parser_class=Parser)
+    run = sub.add_parser("run", help="simulate one controller on both motors")
+    run.add_argument("--controller", required=True, help=f"one of {', '.join(CONTROLLERS.names())}")
+    run.add_argument("--seed", type=int, default=None, help="seed of the run's Generator")
+    add_common(run)
+
+    def body() -> int:
+        args = parser.parse_args(argv)
+        if args.command != "run":
+            raise UsageError("expected a command: run")
+        CONTROLLERS.get(args.controller)
+        mode, url = check_common(args)
+        if args.seed is not None and args.seed < 0:
+            raise UsageError(f"--seed: expected a whole number >= 0, got {args.seed}")
+        sim = {k: v for k, v in (("duration", args.duration), ("seed", args.seed)) if v is not None}
+        config = load_config(args.config, sim=sim)
+        out = args.out or Path("results") / "run" / args.controller / f"seed{config.sim.seed}"
+
+        from hdsim.sim.io import write_run
+        from hdsim.sim.metrics import motor_metrics
+        from hdsim.sim.simulator import simulate
+        from hdsim.viz.recording import log_run, open_recording
+
+        result = simulate(config, args.controller)
+        write_run(result, out)
+        rec = open_recording(mode, url, out / "run.rrd" if mode != "off" else None,
+                             [args.controller])
+        if rec is not None:
+            log_run(rec, result, args.controller)
+        for motor in (1, 2):
+            m = motor_metrics(result, motor)
+            print(f"motor {motor}: PI index {m['pi_index']:.2f} counts², "
+                  f"nodes (last 20 s) {m['avg_nodes_last20s']:.1f}, max |e| "
+                  f"{m['max_abs_e_counts']:.1f} counts, sliding {100 * m['sliding_fraction']:.1f} %")
+        if result.diverged:
+            print(f"diverged: {result.diverged}")
+        print(f"wrote {out}")
+        return 1 if result.diverged else 0
+
+    return main_guard(body)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

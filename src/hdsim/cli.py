@@ -1,0 +1,55 @@
+"""Command-line plumbing shared by ``python -m hdsim`` and the experiments: argument
+checks before anything is simulated, one-line errors with exit code 2."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from collections.abc import Callable
+from pathlib import Path
+
+from hdsim.params import ConfigError
+from hdsim.registry import UnknownNameError
+from hdsim.viz.recording import parse_mode
+
+EXIT_USAGE = 2
+
+
+class UsageError(Exception):
+    """A bad command-line value; printed as one line, exit code 2."""
+
+
+class Parser(argparse.ArgumentParser):
+    def error(self, message: str):  # argparse's own errors: one line, exit 2
+        raise UsageError(message)
+
+
+def add_common(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--config", type=Path, help="YAML file overriding the defaults")
+    parser.add_argument("--duration", type=float, help="simulated seconds (default 120)")
+    parser.add_argument("--out", type=Path, help="output folder")
+    parser.add_argument("--rerun", default="save",
+                        help="off | save | spawn | connect[=URL] (default save)")
+
+
+def check_common(args) -> tuple[str, str | None]:
+    if args.duration is not None and not (args.duration > 0 and args.duration < 1e6):
+        raise UsageError(f"--duration: expected seconds > 0, got {args.duration}")
+    if args.out is not None and args.out.exists() and not args.out.is_dir():
+        raise UsageError(f"--out: {args.out} exists and is not a folder")
+    try:
+        return parse_mode(args.rerun)
+    except ValueError as exc:
+        raise UsageError(str(exc)) from None
+
+
+def main_guard(body: Callable[[], int]) -> int:
+    """Run ``body``; a configuration or usage problem prints one line and returns 2."""
+    try:
+        return body()
+    except (ConfigError, UsageError, UnknownNameError) as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return EXIT_USAGE
+    except KeyboardInterrupt:
+        print("interrupted: finished runs are kept, nothing half-written", file=sys.stderr)
+        return 130

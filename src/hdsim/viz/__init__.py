@@ -1,0 +1,1 @@
+"""What a person looks at: PNG figures (matplotlib) and the Rerun recording."""

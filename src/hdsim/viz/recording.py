@@ -1,0 +1,136 @@
+"""The Rerun recording of runs, logged in columns (``send_columns``), with a blueprint.
+
+Per method and motor: tracking error, node count and the parts of u as time series; the
+active nodes on a ring (angle = position over one motor revolution, radius = level);
+a node-position histogram every simulated second; f̂_p against f_p; the arm in 3D with
+the path of its tip.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import rerun as rr
+import rerun.blueprint as rrb
+
+from hdsim.sim.simulator import Run
+
+SERIES_STEP = 5                 # samples per logged point of the time series (200 Hz)
+HISTOGRAM_PERIOD_S = 1.0
+HISTOGRAM_BINS = 36             # 10° bins
+MODES = ("off", "save", "spawn", "connect")
+
+
+def parse_mode(text: str) -> tuple[str, str | None]:
+    """``off|save|spawn|connect[=URL]`` → (mode, url)."""
+    mode, _, url = text.partition("=")
+    if mode not in MODES or (url and mode != "connect"):
+        raise ValueError(f"--rerun: expected one of off, save, spawn, connect[=URL]; got {text!r}")
+    return mode, (url or None)
+
+
+def blueprint(methods: list[str]) -> rrb.Blueprint:
+    tabs = []
+    for m in methods:
+        tabs.append(rrb.Vertical(
+            rrb.Horizontal(
+                rrb.TimeSeriesView(origin=f"/{m}/motor_1/error_counts", name="error (counts)"),
+                rrb.TimeSeriesView(origin=f"/{m}/motor_1/n_nodes", name="nodes"),
+                rrb.TimeSeriesView(origin=f"/{m}/motor_1/u", name="parts of u (V)"),
+            ),
+            rrb.Horizontal(
+                rrb.Spatial2DView(origin=f"/{m}/motor_1/nodes", name="node positions"),
+                rrb.BarChartView(origin=f"/{m}/motor_1/histogram", name="node histogram (10°)"),
+                rrb.Spatial2DView(origin=f"/{m}/motor_1/friction", name="f̂_p vs f_p (V over deg)"),
+                rrb.Spatial3DView(origin=f"/{m}/arm", name="arm"),
+            ),
+            name=m,
+        ))
+    return rrb.Blueprint(rrb.Tabs(*tabs), collapse_panels=True)
+
+
+def open_recording(mode: str, url: str | None, path: Path | None,
+                   methods: list[str]) -> rr.RecordingStream | None:
+    """A recording stream writing to ``path`` (save) and/or a viewer (spawn, connect)."""
+    if mode == "off":
+        return None
+    rec = rr.RecordingStream("hdsim")
+    bp = blueprint(methods)
+    sinks = []
+    if path is not None:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        sinks.append(rr.FileSink(str(path)))
+    if mode == "connect":
+        sinks.append(rr.GrpcSink(url) if url else rr.GrpcSink())
+    if mode == "spawn":
+        try:
+            rec.spawn(connect=False, detach_process=True)
+            sinks.append(rr.GrpcSink())
+        except Exception as exc:  # no viewer binary or no display: keep the file
+            print(f"hdsim: rerun viewer not started ({exc}); recording to file only")
+    rec.set_sinks(*sinks, default_blueprint=bp)
+    rec.send_blueprint(bp)
+    return rec
+
+
+def log_run(rec: rr.RecordingStream, run: Run, method: str) -> None:
+    """Log one run under /<method>/."""
+    times = run.t_s[::SERIES_STEP]
+    index = [rr.TimeColumn("sim_time", duration=times)]
+    for j in range(2):
+        base = f"/{method}/motor_{j + 1}"
+        s = {k: v[::SERIES_STEP, j] for k, v in run.series.items()}
+        rec.send_columns(f"{base}/error_counts", index, rr.Scalars.columns(scalars=s["e_counts"]))
+        rec.send_columns(f"{base}/n_nodes", index, rr.Scalars.columns(scalars=s["n_nodes"]))
+        for part in ("u_k_V", "u_a_V", "u_sl_V"):
+            rec.send_columns(f"{base}/u/{part[:-2]}", index, rr.Scalars.columns(scalars=s[part]))
+        if run.node_position_deg is not None and run.snapshots:
+            _log_nodes(rec, run, j, base)
+        if run.final_estimates:
+            _log_friction(rec, run, j, base)
+    _log_arm(rec, run, method)
+    rec.flush()
+
+
+def _log_nodes(rec, run: Run, j: int, base: str) -> None:
+    pos = run.node_position_deg
+    has_pos = np.isfinite(pos)
+    angle = np.deg2rad(np.where(has_pos, pos, 0.0))
+    radius = 1.0 + 0.25 * run.node_level
+    xy = np.stack([radius * np.cos(angle), radius * np.sin(angle)], axis=-1)
+    snap_t = np.array([sn["t_s"] for sn in run.snapshots])
+    masks = [sn["active"][j] & has_pos for sn in run.snapshots]
+    lengths = np.array([int(m.sum()) for m in masks])
+    flat = np.concatenate([xy[m] for m in masks]) if lengths.sum() else np.zeros((0, 2))
+    rec.send_columns(f"{base}/nodes", [rr.TimeColumn("sim_time", duration=snap_t)],
+                     rr.Points2D.columns(positions=flat).partition(lengths))
+    every = max(1, int(round(HISTOGRAM_PERIOD_S / (snap_t[1] - snap_t[0])))) if len(snap_t) > 1 else 1
+    edges = np.linspace(0.0, 360.0, HISTOGRAM_BINS + 1)
+    for sn in run.snapshots[::every]:
+        counts, _ = np.histogram(pos[sn["active"][j] & has_pos], bins=edges)
+        rec.set_time("sim_time", duration=sn["t_s"])
+        rec.log(f"{base}/histogram", rr.BarChart(counts))
+
+
+def _log_friction(rec, run: Run, j: int, base: str) -> None:
+    est = run.final_estimates[j]
+    deg = np.rad2deg(est["q_rad"])
+    scale = 100.0  # draw volts ×100 so that 0–360° and the curve share one view
+    rec.log(f"{base}/friction/true", rr.LineStrips2D([np.stack([deg, -scale * est["f_true_V"]], -1)],
+                                                       colors=[(200, 200, 200)]), static=True)
+    rec.log(f"{base}/friction/learned", rr.LineStrips2D([np.stack([deg, -scale * est["f_hat_V"]], -1)],
+                                                          colors=[(255, 140, 0)]), static=True)
+
+
+def _log_arm(rec, run: Run, method: str) -> None:
+    if run.arm_xyz_m is None or len(run.arm_xyz_m) == 0:
+        return
+    frames = run.arm_xyz_m
+    lengths = np.full(len(frames), frames.shape[1])
+    rec.send_columns(f"/{method}/arm/links", [rr.TimeColumn("sim_time", duration=run.arm_t_s)],
+                     rr.LineStrips3D.columns(strips=list(frames)).partition(np.ones(len(frames), int)))
+    rec.send_columns(f"/{method}/arm/joints", [rr.TimeColumn("sim_time", duration=run.arm_t_s)],
+                     rr.Points3D.columns(positions=frames.reshape(-1, 3)).partition(lengths))
+    tip = frames[:, 2, :]
+    rec.log(f"/{method}/arm/tip_path", rr.LineStrips3D([tip], colors=[(80, 160, 255)]), static=True)
