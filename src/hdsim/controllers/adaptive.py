@@ -81,14 +81,10 @@ class AdaptiveController(Controller):
         x_r = a_m - p.lam * e_dot                     # eq (29): ẍ_r
         sgn = (v > 0) - (v < 0)
         psi = net.table[:, net.index(x)]
-        f_hat = net.value(psi)                        # eq (9)
         self.s = s
         self.m = 1.0 if abs(e) <= self.e_ad else 0.0  # eq (27)
-        self.u_k = -p.k * s                           # eq (25)
-        self.u_a = self.J_hat * x_r + self.c_hat * v + sgn * f_hat   # eq (28), F̂_p = −sgn f̂_p
-        self.u_sl = -p.k_sl * ((s > 0) - (s < 0))     # eq (26)
-        u = self.m * (self.u_k + self.u_a) + (1.0 - self.m) * self.u_sl  # eq (24)
-
+        # the weights are updated with this sample's s before they are used, so the
+        # estimate that goes out is one sample fresher (Euler step of eq 30)
         if self.m and sgn:                            # adapt inside A_d only
             g = -sgn * s                              # eq (30): −sgn(ẋ)·s
             net.c0 += dt * p.gamma_0 * float(projection(g, net.c0, net.c0_bound))
@@ -100,5 +96,10 @@ class AdaptiveController(Controller):
         if self.m and p.adapt_J_c:
             self.J_hat += dt * p.gamma_J * float(projection(-x_r * s, self.J_hat, self.J_bar))
             self.c_hat += dt * p.gamma_c * float(projection(-v * s, self.c_hat, self.c_bar))
+        f_hat = net.value(psi)                        # eq (9)
+        self.u_k = -p.k * s                           # eq (25)
+        self.u_a = self.J_hat * x_r + self.c_hat * v + sgn * f_hat   # eq (28), F̂_p = −sgn f̂_p
+        self.u_sl = -p.k_sl * ((s > 0) - (s < 0))     # eq (26)
+        u = self.m * (self.u_k + self.u_a) + (1.0 - self.m) * self.u_sl  # eq (24)
         self.structural.step(t, abs(e) * self.counts_per_rad, net)
         return u
