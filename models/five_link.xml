@@ -33,12 +33,12 @@
     <!-- motor rotors (motor side of the harmonic drives): inertia J_m (injected) -->
     <body name="rotor_1" pos="-0.05 0 -0.03">
       <joint name="rotor_1" damping="0" frictionloss="0"/>
-      <inertial pos="0 0 0" mass="0.02" diaginertia="2.47e-7 2.47e-7 2.47e-7"/>
+      <inertial pos="0 0 0" mass="0.02" diaginertia="1.582e-6 1.582e-6 1.582e-6"/>
       <geom type="cylinder" size="0.01 0.01" rgba="0.2 0.4 0.8 1"/>
     </body>
     <body name="rotor_2" pos="0.05 0 -0.03">
       <joint name="rotor_2" damping="0" frictionloss="0"/>
-      <inertial pos="0 0 0" mass="0.02" diaginertia="2.47e-7 2.47e-7 2.47e-7"/>
+      <inertial pos="0 0 0" mass="0.02" diaginertia="1.582e-6 1.582e-6 1.582e-6"/>
       <geom type="cylinder" size="0.01 0.01" rgba="0.2 0.4 0.8 1"/>
     </body>
 
@@ -52,7 +52,7 @@
         <inertial pos="0.15 0 0" mass="0.4" diaginertia="1e-4 3e-3 3e-3"/>
         <geom fromto="0 0 0 0.30 0 0"/>
         <body name="end_effector" pos="0.30 0 0">
-          <inertial pos="0 0 0" mass="1.0" diaginertia="2e-4 2e-4 2e-4"/>
+          <inertial pos="0 0 0" mass="0.12" diaginertia="2e-5 2e-5 2e-5"/>
           <geom type="sphere" size="0.02" rgba="0.9 0.5 0.1 1"/>
           <site name="tip" size="0.005"/>
         </body>

@@ -21,7 +21,7 @@ class OpenLoopParams:
     sweep_time: float = positive(10.0)       # s, chirp duration, then it repeats
     levels: tuple[float, ...] = (1.0, -1.0)  # V (steps), each held for hold_time
     hold_time: float = positive(1.0)         # s (steps)
-    motors: tuple[int, ...] = (1, 2)         # motors that get the waveform; the others 0 V
+    gains: tuple[float, float] = (1.0, -1.0)  # per motor: × waveform (−1 mirrors, as the reference)
 
     def check(self, prefix: str = "openloop") -> None:
         if self.waveform not in WAVEFORMS:
@@ -29,8 +29,6 @@ class OpenLoopParams:
                               f"choices: {', '.join(WAVEFORMS)}")
         if not self.levels:
             raise ConfigError(f"config key '{prefix}.levels': need at least one level")
-        if any(m not in (1, 2) for m in self.motors):
-            raise ConfigError(f"config key '{prefix}.motors': motors are 1 and 2")
 
 
 def waveform(p: OpenLoopParams, t: float) -> float:
@@ -48,8 +46,8 @@ class OpenLoop(Controller):
     def __init__(self, params: OpenLoopParams, motor: int):
         super().__init__()
         self.params = params
-        self.enabled = motor in params.motors
+        self.gain = params.gains[motor - 1]
 
     def __call__(self, t, x, v, ref) -> float:
-        self.u_k = waveform(self.params, t) if self.enabled else 0.0
+        self.u_k = self.gain * waveform(self.params, t)
         return self.u_k

@@ -25,10 +25,22 @@ class ModelIds:
 
 
 def load_model(params: PlantParams, path=MODEL_PATH) -> tuple[mujoco.MjModel, ModelIds]:
-    """Compile the five-bar and write the plant parameters into it."""
+    """Compile the five-bar with the plant parameters written in by name (MjSpec)."""
     if not path.exists():
         raise FileNotFoundError(f"model file not found: {path}")
-    model = mujoco.MjModel.from_xml_path(str(path))
+    spec = mujoco.MjSpec.from_file(str(path))
+    for i in MOTORS:
+        spec.body(f"rotor_{i}").inertia = [params.rotor_inertia] * 3  # hinge about z: izz acts
+        tendon = spec.tendon(f"flexspline_{i}")
+        tendon.stiffness[0] = params.flexspline_stiffness   # eqs (1), (4): K_s (q_m/N − q_l)
+        tendon.damping[0] = params.flexspline_damping
+        spec.actuator(f"motor_{i}").ctrlrange = [-params.amplifier_limit, params.amplifier_limit]
+    spec.body("end_effector").mass = params.end_effector_mass
+    model = spec.compile()
+    for i in MOTORS:
+        adr = model.tendon_adr[model.tendon(f"flexspline_{i}").id]
+        model.wrap_prm[adr] = 1.0 / params.gear_ratio   # L = q_m/N − q_l: r_g read as 1/N
+        model.wrap_prm[adr + 1] = -1.0
     ids = ModelIds(
         rotor_dof=np.array([model.joint(f"rotor_{i}").dofadr[0] for i in MOTORS]),
         rotor_qpos=np.array([model.joint(f"rotor_{i}").qposadr[0] for i in MOTORS]),
@@ -38,18 +50,6 @@ def load_model(params: PlantParams, path=MODEL_PATH) -> tuple[mujoco.MjModel, Mo
         tip_site=model.site("tip").id,
         loop_eq=model.equality("loop").id,
     )
-    for i in MOTORS:
-        rotor = model.body(f"rotor_{i}").id
-        model.body_inertia[rotor] = params.rotor_inertia  # hinge about z: only izz acts
-        tendon = model.tendon(f"flexspline_{i}").id
-        model.tendon_stiffness[tendon] = params.flexspline_stiffness  # eq (1), (4)
-        model.tendon_damping[tendon] = params.flexspline_damping
-        adr = model.tendon_adr[tendon]
-        model.wrap_prm[adr] = 1.0 / params.gear_ratio  # L = q_m/N − q_l: r_g read as 1/N
-        model.wrap_prm[adr + 1] = -1.0
-        act = model.actuator(f"motor_{i}").id
-        model.actuator_ctrlrange[act] = (-params.amplifier_limit, params.amplifier_limit)
-    model.body_mass[model.body("end_effector").id] = params.end_effector_mass
     return model, ids
 
 

@@ -1,0 +1,242 @@
+"""The plant against closed forms and invariants; tolerances are stated in each test."""
+
+import math
+
+import mujoco
+import numpy as np
+import pytest
+from conftest import config
+from scipy.signal import butter, filtfilt
+
+from hdsim.controllers.openloop import OpenLoopParams
+from hdsim.friction import FrictionParams, make_profile
+from hdsim.friction.profiles import PROFILES, ProfileParams
+from hdsim.plant import Encoder, Plant, PlantParams, SimParams
+from hdsim.sim.simulator import simulate
+
+NO_FRICTION = FrictionParams(profile=ProfileParams(name="smooth", mean=0.0))
+
+
+def make_plant(plant=None, friction=None, sim=None, rng=0) -> Plant:
+    p = Plant(plant or PlantParams(brush_noise_std=0.0), friction or FrictionParams(),
+              sim or SimParams())
+    p.reset(np.random.default_rng(rng))
+    return p
+
+
+def test_load_follows_motor_over_gear_at_rest():
+    """Driven, then left to settle with no friction: q_l = q_m/80 within 1e-7 rad."""
+    p = make_plant(friction=NO_FRICTION, plant=PlantParams(brush_noise_std=0.0,
+                                                         flexspline_damping=0.5))
+    for k in range(3000):
+        p.step(np.array([1.0 if k < 300 else 0.0, -0.5 if k < 300 else 0.0]))
+    assert np.max(np.abs(p.v_motor)) < 1e-3
+    assert np.allclose(p.q_link, p.q_motor / 80.0, atol=1e-7)
+    assert abs(p.q_motor[0]) > 1.0  # it did move
+
+
+def test_flexspline_tendon_is_eq_1_and_4():
+    """MuJoCo's tendon spring gives K_s(q_m/N − q_l) on the load and −that/N on the rotor
+    (eqs 1, 4), to 1e-12 relative: the native element replaces a per-substep callback."""
+    p = make_plant(friction=NO_FRICTION)
+    d, ids = p.data, p.ids
+    d.qpos[ids.rotor_qpos[0]] = 2.0
+    d.qpos[ids.link_qpos[0]] = 0.01
+    mujoco.mj_forward(p.model, d)
+    K, N = p.params.flexspline_stiffness, p.params.gear_ratio
+    deflection = 2.0 / N - 0.01
+    assert d.qfrc_passive[ids.link_dof[0]] == pytest.approx(K * deflection, rel=1e-12)
+    assert d.qfrc_passive[ids.rotor_dof[0]] == pytest.approx(-K * deflection / N, rel=1e-12)
+    # static deflection under a load torque τ is τ/K_s: the spring balances it there
+    tau = 0.2
+    d.qpos[ids.link_qpos[0]] = 2.0 / N - tau / K
+    mujoco.mj_forward(p.model, d)
+    assert d.qfrc_passive[ids.link_dof[0]] == pytest.approx(tau, rel=1e-9)
+
+
+def test_motor_electrics_are_eq_2():
+    """Rotor acceleration equals eq (2) computed by hand (friction off), to 1e-9 relative."""
+    p = make_plant(friction=NO_FRICTION)
+    d, ids, par = p.data, p.ids, p.params
+    d.qvel[ids.rotor_dof[0]] = 5.0
+    u = np.array([2.0, 0.0])
+    p.v_applied = p.amplifier(p.dac(u))
+    p._write_electrics()
+    d.ctrl[ids.actuator] = p.v_applied
+    mujoco.mj_forward(p.model, d)
+    R, N = par.resistance, par.gear_ratio
+    stretch_rate = 5.0 / N                            # L̇ of the flexspline tendon
+    tau_s = par.flexspline_stiffness * 0.0 + par.flexspline_damping * stretch_rate
+    torque = (-(par.viscous_friction + par.torque_constant * par.back_emf_constant / R) * 5.0
+              + par.torque_constant / R * p.v_applied[0] - tau_s / N)     # eq (2)
+    assert d.qacc[ids.rotor_dof[0]] == pytest.approx(torque / par.rotor_inertia, rel=1e-9)
+
+
+def test_amplifier_and_dac():
+    p = make_plant()
+    assert p.amplifier(p.dac(np.array([9.0, -20.0]))).tolist() == [22.76, -22.76]
+    lsb = 20.0 / 2**16
+    v = p.dac(np.array([1.00001, -3.3]))
+    assert np.allclose(v / lsb, np.round(v / lsb), atol=1e-9)
+
+
+@pytest.mark.parametrize("q0", [0.0, 1.3, 4.0])
+def test_stiction_holds_below_breakaway_and_slides_above(q0):
+    """Under 95 % of the local breakaway torque the rotor stays put for 1 s (|q̇| < 1e-9
+    rad/s); at 105 % it slides."""
+    for frac, sticks in ((0.95, True), (1.05, False)):
+        p = make_plant()
+        p.data.qpos[p.ids.rotor_qpos[0]] = q0
+        p.model.tendon_lengthspring[0] = q0 / 80.0   # unloaded flexspline at this angle
+        mujoco.mj_forward(p.model, p.data)
+        breakaway = p.friction.params.static_ratio * float(p.friction.profile(q0))
+        vmax = 0.0
+        for _ in range(1000):
+            p.step(np.array([frac * breakaway, 0.0]))
+            vmax = max(vmax, abs(p.v_motor[0]))
+        assert (vmax < 1e-9) == sticks, (frac, vmax)
+
+
+def test_sliding_friction_follows_profile_and_repeats():
+    """While sliding, MuJoCo's friction force equals f_p(q) set for that period (to 1e-6
+    relative), and the profile repeats every revolution."""
+    p = make_plant()
+    prof = p.friction.profile
+    forces, levels, angles = [], [], []
+    for k in range(1500):
+        q_start = float(p.q_motor[0])
+        was_sliding = abs(p.v_motor[0]) > 1.0 and k > 300  # past the start-up transient
+        p.step(np.array([3.0, 0.0]))
+        if was_sliding:
+            forces.append(abs(p.data.qfrc_constraint[p.ids.rotor_dof[0]]))
+            levels.append(p.model.dof_frictionloss[p.ids.rotor_dof[0]])
+            angles.append(q_start)
+    angles = np.array(angles)
+    assert np.ptp(angles) > 4 * math.pi  # two revolutions
+    forces, levels = np.array(forces), np.array(levels)
+    bad = np.abs(forces - levels) > 1e-6 * levels
+    assert not bad.any(), (np.nonzero(bad)[0][:5], forces[bad][:5], levels[bad][:5])
+    assert np.allclose(levels, prof(angles) * p.params.volt_to_torque, rtol=1e-12)
+    grid = np.linspace(0, 2 * math.pi, 97)
+    for name in PROFILES.names():
+        f = make_profile(ProfileParams(name=name))
+        assert np.allclose(f(grid), f(grid + 2 * math.pi), atol=1e-12)
+        assert np.allclose(f(grid), f(grid - 6 * math.pi), atol=1e-12)
+
+
+def test_default_profile_mean_and_ripple():
+    f = make_profile(ProfileParams())
+    grid = np.linspace(0, 2 * math.pi, 4096, endpoint=False)
+    assert np.mean(f(grid)) == pytest.approx(0.5, abs=1e-9)
+    assert np.max(np.abs(f(grid) - 0.5)) == pytest.approx(0.15, rel=1e-3)
+    spectrum = np.abs(np.fft.rfft(f(grid)))
+    assert int(np.argmax(spectrum[1:])) + 1 == 2  # twice per revolution dominates
+
+
+def test_profile_from_samples_interpolates_periodically():
+    samples = (0.4, 0.6, 0.5, 0.45)
+    f = make_profile(ProfileParams(name="samples", samples=samples))
+    assert f(0.0) == pytest.approx(0.4)
+    assert f(2 * math.pi) == pytest.approx(0.4)
+    assert f(math.pi / 4) == pytest.approx(0.5)   # halfway between 0.4 and 0.6
+    assert f(7 * math.pi / 4) == pytest.approx(0.425)  # wraps from 0.45 back to 0.4
+
+
+def test_energy_is_conserved_with_losses_off():
+    """No friction, damping, back-EMF or input: kinetic + spring energy constant to 0.5 %
+    over 0.5 s (RK4)."""
+    par = PlantParams(brush_noise_std=0.0, viscous_friction=0.0, flexspline_damping=0.0,
+                      back_emf_constant=1e-15)
+    p = make_plant(plant=par, friction=NO_FRICTION, sim=SimParams(sim_dt=0.0001, ctrl_dt=0.001))
+    p.model.opt.integrator = mujoco.mjtIntegrator.mjINT_RK4
+    p.data.qvel[p.ids.rotor_dof[0]] = 30.0
+    mujoco.mj_forward(p.model, p.data)
+    e0 = p.data.energy.sum()
+    energies = []
+    for _ in range(500):
+        p.step(np.zeros(2))
+        energies.append(p.data.energy.sum())
+    assert e0 > 0
+    assert np.max(np.abs(np.array(energies) - e0)) < 5e-3 * e0
+
+
+def test_encoder_counts_are_whole_and_velocity_estimates():
+    cpr, dt = 1440, 0.001
+    enc = Encoder(cpr, dt, switch_counts=4, timeout=0.05, n=1)
+    enc.reset(np.array([0.0]))
+    omega = 8.7  # rad/s: ≈ 2 counts per sample
+    for k in range(1, 200):
+        count, vel = enc.read(np.array([omega * k * dt]), k * dt)
+        assert count.dtype.kind == "i"
+    assert vel[0] == pytest.approx(omega, rel=1e-6)  # inverse time, constant speed
+    fast = Encoder(cpr, dt, switch_counts=4, timeout=0.05, n=1)
+    fast.reset(np.array([0.0]))
+    for k in range(1, 100):
+        count, vel = fast.read(np.array([100.0 * k * dt]), k * dt)
+    assert vel[0] == pytest.approx(100.0, rel=0.03)  # finite difference: ±1 count per sample
+    ramp = Encoder(cpr, dt, switch_counts=4, timeout=0.05, n=1)
+    ramp.reset(np.array([0.0]))
+    a = 20.0
+    for k in range(1, 400):
+        t = k * dt
+        count, vel = ramp.read(np.array([0.5 * a * t * t]), t)
+    # inverse time gives the mean speed between the last two edges: lags by half an edge
+    edge_dt = (2 * math.pi / cpr) / (a * t)
+    assert vel[0] == pytest.approx(a * t, abs=a * edge_dt + a * dt)
+    for _ in range(80):  # stopped: no edge for the timeout → 0
+        t += dt
+        count, vel = ramp.read(np.array([0.5 * a * 0.399**2]), t)
+    assert vel[0] == 0.0
+
+
+def _openloop_run(seed):
+    cfg = config(sim={"duration": 0.3, "seed": seed},
+                 openloop={"waveform": "sine", "amplitude": 3.0, "frequency": 2.0})
+    return simulate(cfg, "openloop")
+
+
+def test_same_seed_same_bits_other_seed_other_noise():
+    a, b, c = _openloop_run(3), _openloop_run(3), _openloop_run(4)
+    for name in a.series:
+        assert np.array_equal(a.series[name], b.series[name]), name
+    assert not np.array_equal(a.series["resistance_ohm"], c.series["resistance_ohm"])
+    r = a.series["resistance_ohm"] / PlantParams().resistance - 1.0
+    assert 0.02 < np.std(r) < 0.2  # brush noise of about ±20 %
+
+
+def test_identification_recovers_jp_and_cp():
+    """Open-loop excitation, least squares on u = J_p q̈ + c_p q̇ + sgn(q̇) f_p(q):
+    J_p and c_p within 10 % of the thesis's 2.45e-3 and 75e-3."""
+    cfg = config(sim={"duration": 12.0, "seed": 5},
+                 openloop={"waveform": "chirp", "amplitude": 2.5, "frequency": 0.3,
+                           "frequency_end": 3.0, "sweep_time": 12.0})
+    run = simulate(cfg, "openloop")
+    dt = cfg.sim.ctrl_dt
+    # u[k] is held from sample k to k+1, where the states are logged
+    u = run.series["u_V"][:-1, 0]
+    v0, v1 = run.series["v_true_rad_s"][:-1, 0], run.series["v_true_rad_s"][1:, 0]
+    q = run.series["q_m_rad"][:-1, 0]
+    acc, v = (v1 - v0) / dt, 0.5 * (v0 + v1)
+    sk = np.sign(v)
+    columns = [acc, v, sk]
+    for n in range(1, 7):
+        columns += [sk * np.cos(n * q), sk * np.sin(n * q)]
+    # the same zero-phase low-pass on both sides keeps the linear relation and removes the
+    # flexspline modes above the chirp (standard identification practice); samples near
+    # a reversal, where the rotor may stick and eq (7) does not hold, are left out
+    b, a = butter(2, 3.0 * 2 * dt)
+    regressors = filtfilt(b, a, np.stack(columns, axis=1), axis=0)
+    slow = np.convolve((np.abs(v) < 2.0).astype(float), np.ones(201), mode="same") > 0
+    keep = (run.t_s[:-1] > 1.0) & ~slow
+    coef, *_ = np.linalg.lstsq(regressors[keep], filtfilt(b, a, u)[keep], rcond=None)
+    J_p, c_p = coef[0], coef[1]
+    assert J_p == pytest.approx(2.45e-3, rel=0.10)
+    assert c_p == pytest.approx(75e-3, rel=0.10)
+
+
+def test_openloop_waveforms():
+    from hdsim.controllers.openloop import waveform
+    steps = OpenLoopParams(waveform="steps", levels=(1.0, -2.0), hold_time=0.5)
+    assert waveform(steps, 0.1) == 1.0 and waveform(steps, 0.7) == -2.0
+    sine = OpenLoopParams(waveform="sine", amplitude=2.0, frequency=1.0)
+    assert waveform(sine, 0.25) == pytest.approx(2.0)
