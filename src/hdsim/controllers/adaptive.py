@@ -25,6 +25,7 @@ class AdaptiveParams:
     J_c_bound_ratio: float = bounded(4.0, lo=1.0)  # J̄_p = ratio·Ĵ_p(0), c̄_p likewise
     k_sl: float = positive(3.0)         # k_sl, V, sliding gain outside A_d (eq 26)
     working_range_counts: float = positive(150.0)  # A_d: |e| ≤ this many counts (eq 27)
+    u_limit: float = positive(10.0)     # V, the DAC range: commands beyond it are clipped
 
 
 def projection(x: np.ndarray | float, y: np.ndarray | float, z: np.ndarray | float):
@@ -102,4 +103,4 @@ class AdaptiveController(Controller):
         self.u_sl = -p.k_sl * ((s > 0) - (s < 0))     # eq (26)
         u = self.m * (self.u_k + self.u_a) + (1.0 - self.m) * self.u_sl  # eq (24)
         self.structural.step(t, abs(e) * self.counts_per_rad, net)
-        return u
+        return min(max(u, -p.u_limit), p.u_limit)

@@ -1,0 +1,196 @@
+"""Controllers against their equations; bases against their formulas."""
+
+import math
+
+import numpy as np
+import pytest
+from conftest import config
+from scipy.integrate import quad
+
+from hdsim.catalog import make_controller
+from hdsim.controllers.adaptive import AdaptiveController, AdaptiveParams, projection
+from hdsim.controllers.base import CONTROLLERS
+from hdsim.controllers.bases import (
+    FourierBasis,
+    NetworkParams,
+    RBFBasis,
+    WaveletBasis,
+    dyadic_layout,
+    make_basis,
+    mexican_hat,
+)
+from hdsim.controllers.network import Network
+from hdsim.controllers.pi import PIParams, pid_gains
+from hdsim.controllers.reference import ReferenceModel, ReferenceParams, triangle
+from hdsim.sim.ideal import run_ideal
+from hdsim.sim.simulator import simulate
+from hdsim.structural import StaticParams, StaticRule
+
+TWO_PI = 2 * math.pi
+X = np.linspace(0.0, TWO_PI, 257)
+
+
+@pytest.mark.parametrize("sigma", [1.0, 0.5])
+def test_mexican_hat_zero_mean_unit_norm(sigma):
+    mean, _ = quad(lambda t: mexican_hat(np.array(t), sigma), -40, 40, limit=200)
+    norm, _ = quad(lambda t: mexican_hat(np.array(t), sigma) ** 2, -40, 40, limit=200)
+    assert abs(mean) < 1e-10
+    assert norm == pytest.approx(1.0, abs=1e-10)
+    assert mexican_hat(np.array(0.0), 1.0) == pytest.approx(2 / (math.sqrt(3) * math.pi**0.25))
+
+
+def test_wavelet_against_formula():
+    """Ψ_jk(x) = √(2^j/2π)·Σ_n φ(2^j(x/2π + n) − k), eq (18) with eq (23), periodized."""
+    basis = WaveletBasis([2], [4.0], [0.25], sigma=0.5)
+    got = basis.evaluate(X)[:, 0]
+    xi = X / TWO_PI
+    want = sum(math.sqrt(4 / TWO_PI) * mexican_hat(4.0 * (xi + n) - 1.0, 0.5) for n in range(-6, 7))
+    assert np.allclose(got, want, atol=1e-12)
+
+
+def test_rbf_and_fourier_against_formula():
+    rbf = RBFBasis([1], [2.0], [0.5], spread=0.5)
+    xi = X / TWO_PI
+    want = sum(np.exp(-0.5 * ((xi + n - 0.5) / 0.25) ** 2) for n in range(-6, 7))
+    assert np.allclose(rbf.evaluate(X)[:, 0], want, atol=1e-12)
+    four = FourierBasis(3)
+    psi = four.evaluate(X)
+    assert np.allclose(psi[:, 0], np.cos(X)) and np.allclose(psi[:, 1], np.sin(X))
+    assert np.allclose(psi[:, 4], np.cos(3 * X)) and np.allclose(psi[:, 5], np.sin(3 * X))
+
+
+@pytest.mark.parametrize("kind", ["wavelet", "rbf", "fourier"])
+def test_bases_are_2pi_periodic(kind):
+    basis = make_basis(kind, NetworkParams())
+    assert np.allclose(basis.evaluate(X), basis.evaluate(X + TWO_PI), atol=1e-12)
+    assert np.allclose(basis.evaluate(X), basis.evaluate(X - 4 * TWO_PI), atol=1e-10)
+
+
+def test_queue_order_is_table_3():
+    """Coarse to fine; level j holds k = 0..2^j−1 at k·360°/2^j (table 3 on the periodic axis)."""
+    j, a, c = dyadic_layout(4)
+    assert j.tolist() == [0, 1, 1, 2, 2, 2, 2] + [3] * 8
+    assert (360 * c).tolist()[:7] == [0.0, 0.0, 180.0, 0.0, 90.0, 180.0, 270.0]
+    assert a.tolist()[:4] == [1.0, 2.0, 2.0, 4.0]
+
+
+def test_projection_is_eq_31():
+    z = 1.0
+    assert projection(0.5, 0.2, z) == 0.5          # inside the bound
+    assert projection(0.5, 1.0, z) == 0.0          # at +bound pushing out
+    assert projection(-0.5, 1.0, z) == -0.5        # at +bound pulling in
+    assert projection(-0.5, -1.2, z) == 0.0        # below −bound pushing out
+    assert projection(0.5, -1.2, z) == 0.5
+
+
+def _static_controller(nodes=3, params=None, dt=1e-3):
+    basis = make_basis("wavelet", NetworkParams(levels=3))
+    net = Network(basis, 1440, f_max=7.59)
+    ctrl = AdaptiveController(params or AdaptiveParams(), net, StaticRule(StaticParams(nodes), dt),
+                              dt, 1440 / TWO_PI)
+    ctrl.reset(np.random.default_rng(0))
+    return ctrl
+
+
+def test_adaptation_law_is_eq_30_on_hand_inputs():
+    ctrl = _static_controller()
+    net, p = ctrl.network, ctrl.params
+    net.weights[:3] = [0.1, -0.2, 0.05]
+    net.c0 = 0.4
+    w0, c00 = net.weights.copy(), net.c0
+    x, v = 1.0, 2.0
+    ref = (0.99, 2.1, 0.5)
+    u = ctrl(0.0, x, v, ref)
+    e, e_dot = x - ref[0], v - ref[1]
+    s = e_dot + p.lam * e
+    psi = net.table[:, net.index(x)]
+    dw = 1e-3 * p.gamma_i * (-psi * 1.0 * s)                  # eq (30), sgn(ẋ) = +1
+    assert np.allclose(net.weights[:3], w0[:3] + dw[:3], atol=1e-15)
+    assert np.all(net.weights[3:] == 0)                       # not in the network: unchanged
+    assert net.c0 == pytest.approx(c00 + 1e-3 * p.gamma_0 * (-s), abs=1e-15)
+    f_hat = net.c0 + net.weights[:3] @ psi[:3]
+    x_r = ref[2] - p.lam * e_dot
+    want = -p.k * s + p.J_hat * x_r + p.c_hat * v + f_hat    # eqs (24)–(28), m = 1
+    assert u == pytest.approx(want, rel=1e-12)
+
+
+def test_projection_keeps_weights_in_bounds():
+    ctrl = _static_controller(params=AdaptiveParams(gamma_i=1e6, gamma_0=1e6))
+    net = ctrl.network
+    for k in range(200):
+        ctrl(k * 1e-3, 0.3 * k, 5.0, (0.3 * k - 0.02, 0.0, 0.0))
+    assert np.all(np.abs(net.weights) <= net.bound + 1e-12)
+    assert abs(net.c0) <= net.c0_bound
+    assert np.any(np.isclose(np.abs(net.weights[:3]), net.bound[:3]))  # it did reach a bound
+
+
+def test_sliding_guard_outside_working_range():
+    ctrl = _static_controller()
+    far = 200 / ctrl.counts_per_rad                      # 200 counts > A_d of 150
+    u = ctrl(0.0, far, 1.0, (0.0, 0.0, 0.0))
+    assert ctrl.m == 0.0 and u == pytest.approx(-ctrl.params.k_sl)
+
+
+def test_lyapunov_decreases_on_ideal_plant():
+    """Eq (7) with f_p inside the network's span: V (eq 40) does not grow by more than 1 %
+    of V(0) over any 0.1 s (discrete-time slack), and the error shrinks."""
+    ctrl = _static_controller(nodes=7)
+    net = ctrl.network
+    true_w = np.zeros(net.n)
+    true_w[:7] = [0.0, 0.06, -0.04, 0.03, 0.05, -0.02, 0.04]
+    true_c0 = 0.5
+
+    def friction(x):
+        return true_c0 + net.basis.evaluate(np.array(x))[:7] @ true_w[:7]
+
+    ref = ReferenceModel(ReferenceParams(), 1e-3, 1440, 1.0)
+    V = []
+    errors = run_ideal(ctrl, ref, friction, 2.45e-3, 75e-3, 20.0, 1e-3,
+                       on_sample=lambda t, x, v: V.append(
+                           ctrl.lyapunov(2.45e-3, 75e-3, true_c0, true_w)))
+    V = np.array(V)
+    window = 100
+    rises = [V[i + window] - V[i] for i in range(0, len(V) - window, window)]
+    assert max(rises) < 0.01 * V[0]
+    assert V[-1] < 0.2 * V[0]
+    cpr = 1440 / TWO_PI
+    first, last = errors[:2000] * cpr, errors[-2000:] * cpr
+    assert np.sqrt(np.mean(last**2)) < 0.5 * np.sqrt(np.mean(first**2))
+
+
+def test_reference_is_a_triangle_at_two_counts_per_sample():
+    p = ReferenceParams()
+    ref = ReferenceModel(p, 1e-3, 1440, 1.0)
+    assert ref.slope == pytest.approx(2000 * TWO_PI / 1440)
+    t = np.array([0.0, 1.0, ref.amplitude / ref.slope])
+    r = triangle(t, ref.slope, ref.amplitude)
+    assert r[1] == pytest.approx(ref.slope) and r[2] == pytest.approx(ref.amplitude)
+    xs = [ref.sample(k * 1e-3) for k in range(1001)]
+    # on a ramp the critically damped model (eq 10) lags by 2ζ/ω·slope once settled
+    lag = 2 * p.zeta / p.omega * ref.slope
+    assert xs[1000][0] == pytest.approx(ref.slope * 1.0 - lag, rel=2e-3)
+    assert xs[1000][1] == pytest.approx(ref.slope, rel=1e-3)
+
+
+def test_pid_gains_rule():
+    kp, ki, kd = pid_gains(PIParams())
+    w, J, c = 50.0, 2.45e-3, 75e-3
+    poly = np.poly1d([J, c + kd, kp, ki])
+    assert np.allclose(np.sort(poly.r.real), [-w] * 3, atol=0.05)
+
+
+def test_every_controller_gives_finite_bounded_volts_and_resets():
+    """Contract over the registry on the full plant: |u| ≤ 10 V, finite; same seed twice
+    (reset restores the first behaviour) gives identical volts."""
+    cfg = config(sim={"duration": 0.3})
+    for name in CONTROLLERS.names():
+        a = simulate(cfg, name).series["u_V"]
+        b = simulate(cfg, name).series["u_V"]
+        assert np.all(np.isfinite(a)) and np.max(np.abs(np.clip(a, -10, 10) - a)) == 0, name
+        assert np.array_equal(a, b), name
+        ctrl = make_controller(name, cfg, 1)
+        ctrl.reset(np.random.default_rng(0))
+        first = [ctrl(k * 1e-3, 0.001 * k, 1.0, (0.0, 0.0, 0.0)) for k in range(50)]
+        ctrl.reset(np.random.default_rng(0))
+        again = [ctrl(k * 1e-3, 0.001 * k, 1.0, (0.0, 0.0, 0.0)) for k in range(50)]
+        assert first == again, name
