@@ -140,7 +140,8 @@ class FuzzyRule(StructuralRule):
             network.enter(i, t, "FA1 add")
             self.next_node += 1
             self.added.append(i)
-            self._node_changed(i, t, network)
+            self._node_changed(i, t)
+            self.c_star[i] = 0.0                     # a new node starts at Ĉ_i = 0 (5.1)
             self._count_changed(t)
         elif change < 0 and self.added:
             i = self.added.pop()
@@ -170,13 +171,13 @@ class FuzzyRule(StructuralRule):
         for i in flips:
             on = not network.active[i]
             network.set_active(i, on, t, "FA2 bring back" if on else "FA2 remove")
-            self._node_changed(i, t, network)
+            self._node_changed(i, t)
             self._count_changed(t)
 
-    def _node_changed(self, i: int, t: float, network: Network) -> None:
+    def _node_changed(self, i: int, t: float) -> None:
+        """t_i^α ← t: ω_i restarts its average (eq 50); the filter C_i* runs on."""
         self.t_node[i] = t
         self.omega_integral[i] = 0.0
-        self.c_star[i] = network.weights[i]
 
     def _count_changed(self, t: float) -> None:
         self.t_alpha = t
