@@ -1,0 +1,78 @@
+"""Configuration: every YAML file loads, bad input stops before anything is simulated."""
+
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from hdsim import REPO_ROOT
+from hdsim.config import Config, load_config
+from hdsim.params import ConfigError, overlay
+
+YAML_FILES = sorted(p for p in REPO_ROOT.rglob("*.yaml")
+                    if not any(part in {"results", ".git", "build"} for part in p.parts))
+
+
+@pytest.mark.parametrize("path", YAML_FILES, ids=lambda p: str(p.relative_to(REPO_ROOT)))
+def test_every_yaml_in_the_repo_loads(path):
+    if path.parent.name == "configs" and path.parent.parent.name == "experiments":
+        from experiments.compare import read_compare_config
+        read_compare_config(path)
+    else:
+        load_config(path)
+
+
+@pytest.mark.parametrize("data, key", [
+    ({"plant": {"gear_ratoi": 80}}, "plant.gear_ratoi"),
+    ({"plant": {"gear_ratio": "eighty"}}, "plant.gear_ratio"),
+    ({"plant": {"gear_ratio": -3}}, "plant.gear_ratio"),
+    ({"plant": {"dac_bits": 2.5}}, "plant.dac_bits"),
+    ({"sim": {"ctrl_dt": 0.0011}}, "sim.ctrl_dt"),
+    ({"friction": {"model": "magic"}}, "friction.model"),
+    ({"friction": {"profile": {"name": "samples", "samples": [0.5, -1, 0.5, 0.5]}}},
+     "friction.profile.samples"),
+    ({"fuzzy": {"alpha": [1, 2]}}, "fuzzy.alpha"),
+    ({"adaptive": {"lam": float("nan")}}, "adaptive.lam"),
+    ({"nonsense": {}}, "nonsense"),
+])
+def test_bad_values_name_their_key(data, key):
+    with pytest.raises(ConfigError) as err:
+        overlay(Config(), data)
+    message = str(err.value)
+    assert f"'{key}" in message and "\n" not in message
+
+
+def _cli(*args, cwd):
+    return subprocess.run([sys.executable, *args], capture_output=True, text=True, cwd=cwd,
+                          timeout=120)
+
+
+def test_cli_bad_input_exits_2_with_one_line_and_writes_nothing(tmp_path):
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("plant:\n  resistance: -4\n")
+    out = tmp_path / "out"
+    for args in (["-m", "hdsim", "run", "--controller", "pi", "--config", str(bad), "--out", str(out)],
+                 ["-m", "hdsim", "run", "--controller", "nope", "--out", str(out)],
+                 ["-m", "hdsim", "run", "--controller", "pi", "--duration", "-1", "--out", str(out)],
+                 ["-m", "experiments.compare", "--methods", "pi,bogus", "--out", str(out)],
+                 ["-m", "experiments.compare", "--seeds", "0", "--out", str(out)],
+                 ["-m", "experiments.compare", "--rerun", "sometimes", "--out", str(out)]):
+        proc = _cli(*args, cwd=REPO_ROOT)
+        assert proc.returncode == 2, (args, proc.stderr)
+        lines = [ln for ln in proc.stderr.splitlines() if ln.strip()]
+        assert len(lines) == 1 and lines[0].startswith("error:"), proc.stderr
+        assert "Traceback" not in proc.stderr
+        assert not out.exists()
+
+
+def test_yaml_is_read_with_the_safe_loader(tmp_path):
+    evil = tmp_path / "evil.yaml"
+    evil.write_text("plant: !!python/object/apply:os.system ['echo hacked']\n")
+    with pytest.raises(ConfigError):
+        load_config(evil)
+
+
+def test_missing_config_file_is_a_clean_error():
+    with pytest.raises(ConfigError, match="cannot be read"):
+        load_config(Path("/nonexistent/hdsim.yaml"))
