@@ -16,7 +16,6 @@ from hdsim.structural.fuzzy import (
     negative_zero_positive,
     small_large,
     small_medium_large,
-    table_rules,
 )
 
 P = FuzzyParams()
@@ -63,9 +62,9 @@ def test_engine_matches_scikit_fuzzy(which):
         table, row_abc, col_ab = TABLE_4, P.omega, P.nu
         rows, cols = rng.uniform(0, 0.15, 60), rng.uniform(-0.08, 0.08, 60)
     ts = rng.uniform(0, 0.4, 60)
-    engine = Mamdani(table_rules(table))
-    ours = engine.infer([small_large(ts, P.t_small), small_medium_large(rows, row_abc),
-                         negative_zero_positive(cols, col_ab)])
+    engine = Mamdani(table)
+    ours = engine.infer(small_large(ts, P.t_small), small_medium_large(rows, row_abc),
+                        negative_zero_positive(cols, col_ab))
     theirs = [_skfuzzy_table(table, t, r, c, P.t_small, row_abc, col_ab)
               for t, r, c in zip(ts, rows, cols, strict=True)]
     assert np.allclose(ours, theirs, atol=5e-3)
@@ -82,14 +81,14 @@ def _peaks2(ab):
 @pytest.mark.parametrize("which", ["FA1", "FA2"])
 def test_every_table_cell_at_its_peaks(which):
     table, row_abc, col_ab = (TABLE_1, P.alpha, P.beta) if which == "FA1" else (TABLE_4, P.omega, P.nu)
-    engine = Mamdani(table_rules(table))
+    engine = Mamdani(table)
     for r, row in enumerate(_peaks3(row_abc)):
         for c, col in enumerate(_peaks2(col_ab)):
-            mu = [small_large(1.0, P.t_small), small_medium_large(row, row_abc),
-                  negative_zero_positive(col, col_ab)]
-            assert round(float(engine.infer(mu))) == table[r][c], (which, r, c)
-            mu[0] = small_large(0.05, P.t_small)           # t − t_α Small → 0
-            assert float(engine.infer(mu)) == pytest.approx(0.0, abs=1e-12)
+            mu_row, mu_col = small_medium_large(row, row_abc), negative_zero_positive(col, col_ab)
+            out = float(engine.infer(small_large(1.0, P.t_small), mu_row, mu_col))
+            assert round(out) == table[r][c], (which, r, c)
+            small = float(engine.infer(small_large(0.05, P.t_small), mu_row, mu_col))
+            assert small == pytest.approx(0.0, abs=1e-12)          # t − t_α Small → 0
 
 
 def _network(levels=3):

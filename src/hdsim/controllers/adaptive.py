@@ -90,10 +90,9 @@ class AdaptiveController(Controller):
             g = -sgn * s                              # eq (30): −sgn(ẋ)·s
             net.c0 += dt * p.gamma_0 * float(projection(g, net.c0, net.c0_bound))
             net.c0 = min(max(net.c0, -net.c0_bound), net.c0_bound)
-            c = net.candidate
-            w = net.weights[c]
-            w += dt * p.gamma_i * projection(g * psi[c], w, net.bound[c])   # eq (30), (31)
-            net.weights[c] = np.clip(w, -net.bound[c], net.bound[c])
+            w = net.weights                           # only entered nodes adapt
+            w += (dt * p.gamma_i) * projection(g * psi, w, net.bound) * net.candidate  # (30), (31)
+            np.clip(w, -net.bound, net.bound, out=w)
         if self.m and p.adapt_J_c:
             self.J_hat += dt * p.gamma_J * float(projection(-x_r * s, self.J_hat, self.J_bar))
             self.c_hat += dt * p.gamma_c * float(projection(-v * s, self.c_hat, self.c_bar))

@@ -48,7 +48,7 @@ class Network:
 
     def value(self, psi: np.ndarray) -> float:
         """f̂_p at the column psi = table[:, index], eq (9)."""
-        return self.c0 + float(np.dot(self.weights[self.active], psi[self.active]))
+        return self.c0 + float(np.dot(self.weights, psi * self.active))
 
     def estimate(self, x: np.ndarray) -> np.ndarray:
         """f̂_p(x) (V) on an array of angles (rad), for figures."""

@@ -53,57 +53,38 @@ def round_half_away(x: np.ndarray) -> np.ndarray:
 
 
 class Mamdani:
-    """Rules ``(antecedent set index per input or None, output index)``; output sets are
-    triangles of half-width 1 centred at ``centres`` on a sampled universe."""
+    """A thesis rule table: "if t is Large^t and row is R and column is C then out", plus
+    "if t is Small^t then 0". Output sets are triangles of half-width 1 at −1, 0, +1 on a
+    sampled universe [−2, 2]; every input may be an array (one inference per element)."""
 
-    def __init__(self, rules: list[tuple[tuple[int | None, ...], int]],
-                 centres=(-1.0, 0.0, 1.0), points: int = 201):
-        self.rules = rules
-        self.centres = np.asarray(centres, float)
-        lo, hi = self.centres.min() - 1.0, self.centres.max() + 1.0
-        self.universe = np.linspace(lo, hi, points)
+    centres = np.array([-1.0, 0.0, 1.0])
+
+    def __init__(self, table: list[list[int]], points: int = 201):
+        self.table = np.asarray(table)
+        self.universe = np.linspace(-2.0, 2.0, points)
         self.output_mf = np.stack([triangle(self.universe, c - 1.0, c, c + 1.0)
-                                   for c in self.centres])          # (K, Y)
-        self.n_inputs = len(rules[0][0])
-        # a "don't care" antecedent reads a padded membership column of ones
-        self._sets = np.array([[-1 if s is None else s for s in sets] for sets, _ in rules])
-        self._vars = np.arange(self.n_inputs)
-        out = np.array([r[1] for r in rules])
-        self._rule_to_out = (out[:, None] == np.arange(len(self.centres))).astype(float)
+                                   for c in self.centres])            # (3, Y)
+        self._cells = [self.table == k for k in (-1, 0, 1)]          # cells of each output
 
-    def _stack(self, memberships: list[np.ndarray]) -> np.ndarray:
-        width = max(m.shape[-1] for m in memberships) + 1
-        shape = np.broadcast_shapes(*(m.shape[:-1] for m in memberships))
-        stacked = np.ones(shape + (self.n_inputs, width))
-        for v, m in enumerate(memberships):
-            stacked[..., v, : m.shape[-1]] = m
-        return stacked
+    def strengths(self, mu_t: np.ndarray, mu_row: np.ndarray, mu_col: np.ndarray) -> np.ndarray:
+        """Per output set (…, 3): max over its rules of min over their antecedents."""
+        cell = np.minimum(mu_row[..., :, None], mu_col[..., None, :])        # (…, 3, 3)
+        cell = np.minimum(cell, mu_t[..., 1, None, None])                    # and Large^t
+        per_out = np.stack([np.max(np.where(m, cell, 0.0), axis=(-2, -1)) for m in self._cells],
+                           axis=-1)
+        per_out[..., 1] = np.maximum(per_out[..., 1], mu_t[..., 0])          # Small^t → 0
+        return per_out
 
-    def firing(self, memberships: list[np.ndarray]) -> np.ndarray:
-        """Rule strengths (..., R): min over each rule's antecedents (AND = min)."""
-        stacked = self._stack(memberships)                      # (..., V, S+1)
-        return stacked[..., self._vars, self._sets].min(axis=-1)  # (..., R)
-
-    def infer(self, memberships: list[np.ndarray]) -> np.ndarray:
-        """Crisp output (COG) for fuzzified inputs; 0 where no rule fires."""
-        w = self.firing(memberships)                                          # (..., R)
-        per_out = (w[..., :, None] * self._rule_to_out).max(axis=-2)          # (..., K) max
-        agg = np.minimum(per_out[..., :, None], self.output_mf).max(axis=-2)  # (..., Y)
+    def infer(self, mu_t: np.ndarray, mu_row: np.ndarray, mu_col: np.ndarray) -> np.ndarray:
+        """Crisp output: centre of gravity of the max of the clipped output sets."""
+        w = self.strengths(mu_t, mu_row, mu_col)
+        agg = np.minimum(w[..., :, None], self.output_mf).max(axis=-2)       # (…, Y)
         area = agg.sum(axis=-1)
         moment = agg @ self.universe
         return np.where(area > 0, moment / np.where(area > 0, area, 1.0), 0.0)
 
 
 NEG, ZERO, POS = -1, 0, 1
-OUT = {NEG: 0, ZERO: 1, POS: 2}
-
-
-def table_rules(table: list[list[int]]) -> list[tuple[tuple[int | None, ...], int]]:
-    """Rules of a thesis table: inputs (t, row variable, column variable); the table's
-    cells apply when t is Large, and "t is Small → 0" is one rule more."""
-    rules = [((1, r, c), OUT[out]) for r, row in enumerate(table) for c, out in enumerate(row)]
-    rules.append(((0, None, None), OUT[ZERO]))
-    return rules
 
 
 # Table 1 (FA1): rows α Small/Medium/Large, columns β Negative/Zero/Positive → Δ_N

@@ -22,7 +22,6 @@ from hdsim.structural.fuzzy import (
     round_half_away,
     small_large,
     small_medium_large,
-    table_rules,
 )
 
 STRUCTURAL: Registry = Registry("structural rule")
@@ -84,8 +83,8 @@ class FuzzyRule(StructuralRule):
     def __init__(self, params: FuzzyParams, dt: float):
         self.params = params
         self.dt = dt
-        self.fa1 = Mamdani(table_rules(TABLE_1))
-        self.fa2 = Mamdani(table_rules(TABLE_4))
+        self.fa1 = Mamdani(TABLE_1)
+        self.fa2 = Mamdani(TABLE_4)
 
     def reset(self, network: Network, rng) -> None:
         n = network.n
@@ -117,16 +116,15 @@ class FuzzyRule(StructuralRule):
 
     def fa1_output(self, alpha: float, beta: float, elapsed: float) -> float:
         p = self.params
-        mu = [small_large(elapsed, p.t_small), small_medium_large(alpha, p.alpha),
-              negative_zero_positive(beta, p.beta)]
-        return float(self.fa1.infer(mu))
+        return float(self.fa1.infer(small_large(elapsed, p.t_small),
+                                    small_medium_large(alpha, p.alpha),
+                                    negative_zero_positive(beta, p.beta)))
 
     # -- FA2 ------------------------------------------------------------------------------
     def fa2_output(self, nu: np.ndarray, omega: np.ndarray, elapsed: np.ndarray) -> np.ndarray:
         p = self.params
-        mu = [small_large(elapsed, p.t_small), small_medium_large(omega, p.omega),
-              negative_zero_positive(nu, p.nu)]
-        return self.fa2.infer(mu)
+        return self.fa2.infer(small_large(elapsed, p.t_small), small_medium_large(omega, p.omega),
+                              negative_zero_positive(nu, p.nu))
 
     def step(self, t: float, e_counts: float, network: Network) -> None:
         p, dt = self.params, self.dt
