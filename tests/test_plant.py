@@ -240,3 +240,40 @@ def test_openloop_waveforms():
     assert waveform(steps, 0.1) == 1.0 and waveform(steps, 0.7) == -2.0
     sine = OpenLoopParams(waveform="sine", amplitude=2.0, frequency=1.0)
     assert waveform(sine, 0.25) == pytest.approx(2.0)
+
+
+def test_stribeck_level_falls_from_static_to_coulomb():
+    p = make_plant(friction=FrictionParams(model="stribeck"))
+    q = np.array([0.7, 0.7])
+    f = p.friction.coulomb_torque(q)
+    assert np.allclose(p.friction.frictionloss(q, np.zeros(2)), 1.03 * f, rtol=1e-12)
+    assert np.allclose(p.friction.frictionloss(q, np.full(2, 20.0)), f, rtol=1e-9)
+
+
+def test_lugre_slides_on_the_profile_and_holds_below_breakaway():
+    """LuGre: at steady sliding the bristle torque equals f_p(q) to 3 % (the rest is σ1·ż of
+    the moving steady state, σ1 q̇ f_p'(q)/σ0 ≈ 1.5 % at 13 rad/s). Under 95 % of breakaway
+    the rotor moves by presliding and creep only (LuGre creeps below breakaway, a known
+    property of the model): less than 5 counts in 1 s and then at rest; 105 % slides."""
+    fr = FrictionParams(model="lugre")
+    p = make_plant(friction=fr)
+    torques, angles = [], []
+    for k in range(1500):
+        p.step(np.array([1.5, 0.0]))
+        if k > 300:
+            torques.append(-p.data.qfrc_applied[p.ids.rotor_dof[0]])
+            # the torque of the last substep was computed at the angle before it
+            angles.append(float(p.q_motor[0] - p.v_motor[0] * p.sim.sim_dt))
+    want = p.friction.coulomb_torque(np.array(angles))
+    assert np.allclose(torques, want, rtol=0.03)
+    for frac, sticks in ((0.95, True), (1.05, False)):
+        hold = make_plant(friction=fr)
+        f0 = float(hold.friction.coulomb_torque(np.array([0.0]))[0])
+        u = frac * 1.03 * f0 / hold.params.volt_to_torque
+        for _ in range(1000):
+            hold.step(np.array([u, 0.0]))
+        moved = abs(hold.q_motor[0])
+        if sticks:
+            assert moved < 5 * 2 * math.pi / 1440 and abs(hold.v_motor[0]) < 1e-2
+        else:
+            assert moved > 1.0

@@ -73,3 +73,24 @@ def test_hdsim_run_every_controller(tmp_path, name):
     assert proc.returncode in (0, 1), proc.stderr  # 1: the run diverged, and says so
     _check_run_folder(out)
     assert (out / "config.yaml").exists()
+
+
+def test_bench_scripts_run():
+    """The benchmarks run (their timings live in docs/PERFORMANCE.md, not in tests)."""
+    for args in (["bench/bench_controllers.py", "--repeats", "1", "--samples", "20"],
+                 ["bench/bench_run.py", "--duration", "0.2", "--methods", "pi,fuzzy-wavelet"]):
+        proc = subprocess.run([sys.executable, *args], capture_output=True, text=True,
+                              cwd=REPO_ROOT, timeout=600)
+        assert proc.returncode == 0, proc.stderr
+        assert "|" in proc.stdout
+
+
+def test_missing_viewer_neither_hangs_nor_loses_the_file(tmp_path):
+    out = tmp_path / "run"
+    proc = subprocess.run([sys.executable, "-m", "hdsim", "run", "--controller", "pi",
+                           "--duration", "0.3", "--out", str(out),
+                           "--rerun", "connect=rerun+http://127.0.0.1:9/proxy"],
+                          capture_output=True, text=True, cwd=REPO_ROOT, timeout=60)
+    assert proc.returncode == 0, proc.stderr
+    assert "no viewer" in proc.stdout
+    assert (out / "run.rrd").stat().st_size > 0

@@ -111,6 +111,9 @@ def learned_friction(runs: dict[str, Run], path: Path) -> None:
     ax.set_xlabel("motor angle (deg)")
     ax.set_ylabel("Coulomb friction (V)")
     ax.set_xlim(0, 360)
+    if with_net:  # an estimate far off the scale of f_p is cut, not allowed to hide f_p
+        true = next(iter(with_net.values())).final_estimates[MOTOR]["f_true_V"]
+        ax.set_ylim(-0.5 * true.max(), 2.0 * true.max())
     ax.legend(fontsize=8)
     fig.tight_layout()
     _save(fig, path)

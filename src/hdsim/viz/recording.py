@@ -8,7 +8,10 @@ the path of its tip.
 
 from __future__ import annotations
 
+import socket
+import time
 from pathlib import Path
+from urllib.parse import urlparse
 
 import numpy as np
 import rerun as rr
@@ -20,6 +23,8 @@ SERIES_STEP = 5                 # samples per logged point of the time series (2
 HISTOGRAM_PERIOD_S = 1.0
 HISTOGRAM_BINS = 36             # 10° bins
 MODES = ("off", "save", "spawn", "connect")
+DEFAULT_URL = "rerun+http://127.0.0.1:9876/proxy"
+VIEWER_WAIT_S = 1.0  # a missing viewer may cost at most this long
 
 
 def parse_mode(text: str) -> tuple[str, str | None]:
@@ -61,17 +66,37 @@ def open_recording(mode: str, url: str | None, path: Path | None,
     if path is not None:
         path.parent.mkdir(parents=True, exist_ok=True)
         sinks.append(rr.FileSink(str(path)))
-    if mode == "connect":
-        sinks.append(rr.GrpcSink(url) if url else rr.GrpcSink())
     if mode == "spawn":
         try:
             rec.spawn(connect=False, detach_process=True)
-            sinks.append(rr.GrpcSink())
-        except Exception as exc:  # no viewer binary or no display: keep the file
-            print(f"hdsim: rerun viewer not started ({exc}); recording to file only")
+        except Exception as exc:  # no viewer binary: keep the file
+            print(f"rerun: viewer not started ({exc}); recording to file only")
+    if mode in ("spawn", "connect"):
+        target = url or DEFAULT_URL
+        if _listening(target, VIEWER_WAIT_S):
+            sinks.append(rr.GrpcSink(target))
+        else:
+            print(f"rerun: no viewer at {target}; recording to file only")
+    if not sinks:
+        return None
     rec.set_sinks(*sinks, default_blueprint=bp)
     rec.send_blueprint(bp)
     return rec
+
+
+def _listening(url: str, wait_s: float) -> bool:
+    """Whether something accepts TCP connections at the URL's host and port within wait_s."""
+    parsed = urlparse(url.replace("rerun+", "", 1))
+    host, port = parsed.hostname or "127.0.0.1", parsed.port or 9876
+    deadline = time.monotonic() + wait_s
+    while True:
+        try:
+            with socket.create_connection((host, port), timeout=0.2):
+                return True
+        except OSError:
+            if time.monotonic() >= deadline:
+                return False
+            time.sleep(0.05)
 
 
 def log_run(rec: rr.RecordingStream, run: Run, method: str) -> None:

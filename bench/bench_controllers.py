@@ -1,0 +1,78 @@
+"""µs per control sample of each adaptive controller (network, adaptation and structural
+rule together) at 10, 50, 200 and 1000 active nodes. Medians of repeated timings.
+
+    python bench/bench_controllers.py [--repeats 7] [--samples 2000]
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import statistics
+import time
+
+import numpy as np
+
+from hdsim.controllers.adaptive import AdaptiveController, AdaptiveParams
+from hdsim.controllers.bases import NetworkParams, make_basis
+from hdsim.controllers.network import Network
+from hdsim.structural import STRUCTURAL, FuzzyParams, SannerParams, StaticParams
+
+SIZES = (10, 50, 200, 1000)
+DT = 1e-3
+
+
+def build(kind: str, rule: str, nodes: int) -> AdaptiveController:
+    if kind == "fourier":
+        params = NetworkParams(fourier_harmonics=(nodes + 1) // 2)
+        layout = "dyadic"
+    elif rule == "sanner":
+        params = NetworkParams(grid_levels=5, grid_nodes_per_level=max(1, nodes // 5))
+        layout = "uniform"
+    else:
+        params = NetworkParams(levels=int(math.ceil(math.log2(nodes + 1))))
+        layout = "dyadic"
+    net = Network(make_basis(kind, params, layout), 1440, 7.59)
+    rule_params = {"static": StaticParams(nodes=nodes), "fuzzy": FuzzyParams(),
+                   "sanner": SannerParams()}[rule]
+    ctrl = AdaptiveController(AdaptiveParams(), net, STRUCTURAL.get(rule)(rule_params, DT), DT,
+                              1440 / (2 * math.pi))
+    ctrl.reset(np.random.default_rng(0))
+    if rule == "fuzzy":  # the nodes have entered: FA2 looks at all of them every sample
+        for i in range(min(nodes, net.n)):
+            net.enter(i, 0.0, "bench")
+        ctrl.structural.next_node = net.n
+    return ctrl
+
+
+def time_controller(ctrl: AdaptiveController, samples: int) -> float:
+    x = np.cumsum(np.full(samples, 8.7 * DT))
+    start = time.perf_counter()
+    for k in range(samples):
+        ctrl(k * DT, float(x[k]), 8.7, (float(x[k]) - 0.002, 8.7, 0.0))
+    return (time.perf_counter() - start) / samples * 1e6
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__)
+    parser.add_argument("--repeats", type=int, default=7)
+    parser.add_argument("--samples", type=int, default=2000)
+    args = parser.parse_args()
+    print("| controller | " + " | ".join(f"{n} nodes (µs)" for n in SIZES) + " |")
+    print("|---|" + "---|" * len(SIZES))
+    for name, kind, rule in (("static-wavelet", "wavelet", "static"),
+                             ("static-rbf", "rbf", "static"),
+                             ("static-fourier", "fourier", "static"),
+                             ("fuzzy-wavelet", "wavelet", "fuzzy"),
+                             ("sanner-wavelet", "wavelet", "sanner")):
+        cells = []
+        for n in SIZES:
+            ctrl = build(kind, rule, n)
+            active = ctrl.network.n_active if rule != "sanner" else ctrl.network.n
+            times = [time_controller(ctrl, args.samples) for _ in range(args.repeats)]
+            cells.append(f"{statistics.median(times):.1f} ({active})")
+        print(f"| {name} | " + " | ".join(cells) + " |")
+
+
+if __name__ == "__main__":
+    main()
