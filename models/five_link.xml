@@ -68,6 +68,7 @@
         <joint name="distal_2"/>
         <inertial pos="0.15 0 0" mass="0.4" diaginertia="1e-4 3e-3 3e-3"/>
         <geom fromto="0 0 0 0.30 0 0"/>
+        <site name="tip_2" pos="0.30 0 0" size="0.004"/>
       </body>
     </body>
   </worldbody>

@@ -21,7 +21,7 @@ from hdsim.controllers.bases import (
 )
 from hdsim.controllers.network import Network
 from hdsim.controllers.pi import PIParams, pid_gains
-from hdsim.controllers.reference import ReferenceModel, ReferenceParams, triangle
+from hdsim.controllers.reference import ReferenceModel, ReferenceParams
 from hdsim.sim.ideal import run_ideal
 from hdsim.sim.simulator import simulate
 from hdsim.structural import StaticParams, StaticRule
@@ -103,7 +103,7 @@ def test_adaptation_law_is_eq_30_on_hand_inputs():
     u = ctrl(0.0, x, v, ref)
     e, e_dot = x - ref[0], v - ref[1]
     s = e_dot + p.lam * e
-    psi = net.table[:, net.index(x)]
+    psi = net.columns[net.index(x)]
     dw = 1e-3 * p.gamma_i * (-psi * 1.0 * s)                  # eq (30), sgn(ẋ) = +1
     assert np.allclose(net.weights[:3], w0[:3] + dw[:3], atol=1e-15)
     assert np.all(net.weights[3:] == 0)                       # not in the network: unchanged
@@ -162,9 +162,10 @@ def test_reference_is_a_triangle_at_two_counts_per_sample():
     p = ReferenceParams()
     ref = ReferenceModel(p, 1e-3, 1440, 1.0)
     assert ref.slope == pytest.approx(2000 * TWO_PI / 1440)
-    t = np.array([0.0, 1.0, ref.amplitude / ref.slope])
-    r = triangle(t, ref.slope, ref.amplitude)
-    assert r[1] == pytest.approx(ref.slope) and r[2] == pytest.approx(ref.amplitude)
+    quarter = ref.amplitude / ref.slope
+    assert ref.r(0.0) == pytest.approx(0.0, abs=1e-12)
+    assert ref.r(1.0) == pytest.approx(ref.slope) and ref.r(quarter) == pytest.approx(ref.amplitude)
+    assert ref.r(3 * quarter) == pytest.approx(-ref.amplitude)
     xs = [ref.sample(k * 1e-3) for k in range(1001)]
     # on a ramp the critically damped model (eq 10) lags by 2ζ/ω·slope once settled
     lag = 2 * p.zeta / p.omega * ref.slope

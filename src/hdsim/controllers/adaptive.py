@@ -81,18 +81,18 @@ class AdaptiveController(Controller):
         s = e_dot + p.lam * e                         # eq (29)
         x_r = a_m - p.lam * e_dot                     # eq (29): ẍ_r
         sgn = (v > 0) - (v < 0)
-        psi = net.table[:, net.index(x)]
+        psi = net.columns[net.index(x)]
         self.s = s
         self.m = 1.0 if abs(e) <= self.e_ad else 0.0  # eq (27)
         # the weights are updated with this sample's s before they are used, so the
         # estimate that goes out is one sample fresher (Euler step of eq 30)
         if self.m and sgn:                            # adapt inside A_d only
             g = -sgn * s                              # eq (30): −sgn(ẋ)·s
-            net.c0 += dt * p.gamma_0 * float(projection(g, net.c0, net.c0_bound))
-            net.c0 = min(max(net.c0, -net.c0_bound), net.c0_bound)
-            w = net.weights                           # only entered nodes adapt
-            w += (dt * p.gamma_i) * projection(g * psi, w, net.bound) * net.candidate  # (30), (31)
-            np.clip(w, -net.bound, net.bound, out=w)
+            c0, bar = net.c0, net.c0_bound
+            if abs(c0) < bar or (c0 >= bar and g < 0) or (c0 <= -bar and g > 0):  # ℘, eq (31)
+                c0 += dt * p.gamma_0 * g
+            net.c0 = min(max(c0, -bar), bar)
+            net.adapt(psi, g, dt * p.gamma_i)         # eqs (30), (31), entered nodes only
         if self.m and p.adapt_J_c:
             self.J_hat += dt * p.gamma_J * float(projection(-x_r * s, self.J_hat, self.J_bar))
             self.c_hat += dt * p.gamma_c * float(projection(-v * s, self.c_hat, self.c_bar))

@@ -10,6 +10,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
+from numba import njit
 
 from hdsim.controllers.bases import NodeBasis
 
@@ -25,7 +26,7 @@ class Network:
         self.n = basis.n
         self.points = table_points
         grid = np.arange(table_points) * (TWO_PI / table_points)
-        self.table = np.ascontiguousarray(basis.evaluate(grid).T)  # (n, points)
+        self.columns = np.ascontiguousarray(basis.evaluate(grid))  # (points, n): Ψ at each angle
         l1, l2 = basis.l1_l2()
         self.c0_bound = f_max                              # C̄_0: friction the amplifier can meet
         self.bound = f_max * l1 / np.maximum(l2, 1e-300)   # C̄_i ≥ |⟨f_p, Ψ_i⟩|/‖Ψ_i‖² (4.2)
@@ -47,13 +48,17 @@ class Network:
         return int(round(x * (self.points / TWO_PI))) % self.points
 
     def value(self, psi: np.ndarray) -> float:
-        """f̂_p at the column psi = table[:, index], eq (9)."""
-        return self.c0 + float(np.dot(self.weights, psi * self.active))
+        """f̂_p where Ψ = psi = columns[index], eq (9)."""
+        return self.c0 + _active_dot(self.weights, self.active, psi)
 
     def estimate(self, x: np.ndarray) -> np.ndarray:
         """f̂_p(x) (V) on an array of angles (rad), for figures."""
         psi = self.basis.evaluate(x)
         return self.c0 + psi[..., self.active] @ self.weights[self.active]
+
+    def adapt(self, psi: np.ndarray, gradient: float, gain: float) -> None:
+        """Ĉ_i += gain·℘(gradient·Ψ_i, Ĉ_i, C̄_i) for every entered node, then clip (eqs 30, 31)."""
+        _adapt(self.weights, self.bound, self.candidate, psi, gradient, gain)
 
     def _log(self, t: float, i: int, change: int, reason: str) -> None:
         pos = float(self.basis.position_deg[i])
@@ -79,3 +84,24 @@ class Network:
         if self.active[i] != on:
             self.active[i] = on
             self._log(t, i, +1 if on else -1, reason)
+
+
+@njit(cache=True)
+def _active_dot(weights: np.ndarray, active: np.ndarray, psi: np.ndarray) -> float:
+    total = 0.0
+    for i in range(weights.shape[0]):
+        if active[i]:
+            total += weights[i] * psi[i]
+    return total
+
+
+@njit(cache=True)
+def _adapt(weights, bound, candidate, psi, gradient, gain) -> None:
+    for i in range(weights.shape[0]):
+        if not candidate[i]:
+            continue
+        x = gradient * psi[i]
+        w, z = weights[i], bound[i]
+        if abs(w) < z or (w >= z and x < 0.0) or (w <= -z and x > 0.0):   # ℘, eq (31)
+            w += gain * x
+        weights[i] = min(max(w, -z), z)

@@ -20,13 +20,6 @@ class ReferenceParams:
     mirror_motor_2: bool = True                # motor 2 runs −r: the tip moves along y
 
 
-def triangle(t: np.ndarray | float, slope: float, amplitude: float) -> np.ndarray:
-    """0 → +A → −A → 0 … at |dr/dt| = slope (rad/s)."""
-    period = 4.0 * amplitude / slope
-    phase = np.mod(np.asarray(t, float) / period + 0.25, 1.0)
-    return amplitude * (1.0 - 4.0 * np.abs(phase - 0.5))
-
-
 class ReferenceModel:
     """J_m ẍ_m + c_m ẋ_m + k_m x_m = r (eq 10) with J_m = 1, c_m = 2ζω, k_m = ω²,
     discretized exactly for r held over each sample (taken at the sample's midpoint)."""
@@ -43,19 +36,25 @@ class ReferenceModel:
         big = np.zeros((3, 3))
         big[:2, :2], big[:2, 2] = a * dt, b * dt
         e = expm(big)
-        self._ad, self._bd = e[:2, :2], e[:2, 2]
+        (self._a00, self._a01), (self._a10, self._a11) = e[:2, :2].tolist()
+        self._b0, self._b1 = e[:2, 2].tolist()
+        self.period = 4.0 * self.amplitude / self.slope
         self.reset()
 
     def reset(self) -> None:
-        self.state = np.zeros(2)
+        self.x = self.v = 0.0
 
     def r(self, t: float) -> float:
-        return self.sign * float(triangle(t, self.slope, self.amplitude))
+        """The triangle 0 → +A → −A → 0 … at |dr/dt| = slope (figure 13)."""
+        phase = (t / self.period + 0.25) % 1.0
+        return self.sign * self.amplitude * (1.0 - 4.0 * abs(phase - 0.5))
 
     def sample(self, t: float) -> tuple[float, float, float]:
         """(x_m, ẋ_m, ẍ_m) at time t, then advance one sample."""
         w, z = self.params.omega, self.params.zeta
-        x, v = self.state
+        x, v = self.x, self.v
         acc = w * w * (self.r(t) - x) - 2.0 * z * w * v       # eq (10)
-        self.state = self._ad @ self.state + self._bd * self.r(t + 0.5 * self.dt)
-        return float(x), float(v), float(acc)
+        r_mid = self.r(t + 0.5 * self.dt)
+        self.x = self._a00 * x + self._a01 * v + self._b0 * r_mid
+        self.v = self._a10 * x + self._a11 * v + self._b1 * r_mid
+        return x, v, acc

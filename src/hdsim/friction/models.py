@@ -57,8 +57,10 @@ class FrictionModel:
     def frictionloss(self, q: np.ndarray, v: np.ndarray) -> np.ndarray:
         """Friction-constraint level (N·m) for the next control period."""
         f = self.coulomb_torque(q)
-        stuck = np.abs(v) < self.params.stick_velocity
-        return np.where(stuck, self.params.static_ratio * f, f)  # static 3 % above Coulomb (2.4)
+        for j in range(len(f)):                    # static 3 % above Coulomb while stuck (2.4)
+            if abs(v[j]) < self.params.stick_velocity:
+                f[j] *= self.params.static_ratio
+        return f
 
     def substep_torque(self, q: np.ndarray, v: np.ndarray, dt: float) -> np.ndarray:
         raise NotImplementedError

@@ -10,6 +10,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from numba import njit
 
 from hdsim.params import ConfigError, bounded
 from hdsim.registry import Registry
@@ -53,25 +54,45 @@ class Profile:
             raise ConfigError("config key 'friction.profile.samples': not finite")
         if not (np.all(np.isfinite(self.cos)) and np.all(np.isfinite(self.sin))):
             raise ConfigError("config key 'friction.profile': coefficients not finite")
+        n = max(len(self.cos), len(self.sin))
+        self._a, self._b = np.zeros(n), np.zeros(n)
+        self._a[: len(self.cos)] = self.cos
+        self._b[: len(self.sin)] = self.sin
         grid = np.linspace(0.0, TWO_PI, 2048, endpoint=False)
         if np.min(self(grid)) < 0.0:
             raise ConfigError("config key 'friction.profile': f_p must stay >= 0 everywhere")
 
     def __call__(self, q: np.ndarray | float) -> np.ndarray:
         q = np.asarray(q, float)
+        flat = np.ascontiguousarray(q.reshape(-1))
+        out = np.empty(flat.shape[0])
         if self.samples is not None:
-            k = len(self.samples)
-            pos = np.mod(q, TWO_PI) / TWO_PI * k
-            i0 = np.floor(pos).astype(int) % k
-            w = pos - np.floor(pos)
-            return (1.0 - w) * self.samples[i0] + w * self.samples[(i0 + 1) % k]
-        n = np.arange(1, max(len(self.cos), len(self.sin)) + 1)
-        a = np.zeros(len(n))
-        b = np.zeros(len(n))
-        a[: len(self.cos)] = self.cos
-        b[: len(self.sin)] = self.sin
-        nq = np.multiply.outer(q, n)
-        return self.mean + np.cos(nq) @ a + np.sin(nq) @ b
+            _interpolate(flat, self.samples, out)
+        else:
+            _fourier(flat, self.mean, self._a, self._b, out)
+        return out.reshape(q.shape)
+
+
+@njit(cache=True)
+def _fourier(q, mean, a, b, out):
+    """mean + Σ a_n cos(n q) + b_n sin(n q)."""
+    for i in range(q.shape[0]):
+        total = mean
+        for n in range(a.shape[0]):
+            total += a[n] * np.cos((n + 1) * q[i]) + b[n] * np.sin((n + 1) * q[i])
+        out[i] = total
+
+
+@njit(cache=True)
+def _interpolate(q, samples, out):
+    """Periodic linear interpolation of samples taken at q = 2πk/K."""
+    k = samples.shape[0]
+    for i in range(q.shape[0]):
+        pos = (q[i] % TWO_PI) / TWO_PI * k
+        i0 = int(np.floor(pos))
+        w = pos - i0
+        i0 %= k
+        out[i] = (1.0 - w) * samples[i0] + w * samples[(i0 + 1) % k]
 
 
 PROFILES: Registry = Registry("friction profile")

@@ -43,18 +43,18 @@ class Encoder:
     def read(self, q: np.ndarray, t: float) -> tuple[np.ndarray, np.ndarray]:
         """Counts and velocity estimate (rad/s) at time t for true shaft angles q (rad)."""
         count = counts_of(q, self.cpr)
-        moved = count - self.count
-        for j in np.nonzero(moved)[0]:
-            self._edges(j, int(moved[j]), float(self.q_prev[j]), float(q[j]), t)
         vel = np.empty(self.n)
         for j in range(self.n):
+            moved = int(count[j] - self.count[j])
+            if moved:
+                self._edges(j, moved, float(self.q_prev[j]), float(q[j]), t)
             since = t - self.edge_t[j]
-            if abs(moved[j]) >= self.switch_counts:
-                vel[j] = moved[j] * self.pitch / self.dt          # finite difference
+            if abs(moved) >= self.switch_counts:
+                vel[j] = moved * self.pitch / self.dt                 # finite difference
             elif since > self.timeout or not math.isfinite(self.edge_dt[j]):
                 vel[j] = 0.0
             else:
-                interval = max(self.edge_dt[j], since)         # a slowing shaft bounds it
+                interval = max(self.edge_dt[j], since)             # a slowing shaft bounds it
                 vel[j] = self.edge_dir[j] * self.pitch / interval  # inverse time
         self.count, self.q_prev, self.t_prev = count, np.array(q, float), t
         self.velocity = vel

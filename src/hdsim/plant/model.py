@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import mujoco
@@ -20,7 +21,8 @@ class ModelIds:
     link_dof: np.ndarray       # dof index of link_1, link_2
     link_qpos: np.ndarray
     actuator: np.ndarray       # motor_1, motor_2
-    tip_site: int
+    tip_site: int              # tip of distal_1 (carries the end effector)
+    tip_2_site: int            # tip of distal_2, held on tip_site by the loop constraint
     loop_eq: int
 
 
@@ -48,16 +50,14 @@ def load_model(params: PlantParams, path=MODEL_PATH) -> tuple[mujoco.MjModel, Mo
         link_qpos=np.array([model.joint(f"link_{i}").qposadr[0] for i in MOTORS]),
         actuator=np.array([model.actuator(f"motor_{i}").id for i in MOTORS]),
         tip_site=model.site("tip").id,
+        tip_2_site=model.site("tip_2").id,
         loop_eq=model.equality("loop").id,
     )
     return model, ids
 
 
-def loop_gap(model: mujoco.MjModel, data: mujoco.MjData) -> float:
-    """Distance (m) between the two distal tips that the loop constraint joins."""
-    eq = model.equality("loop").id
-    b1, b2 = model.eq_obj1id[eq], model.eq_obj2id[eq]
-    a1, a2 = model.eq_data[eq, 0:3], model.eq_data[eq, 3:6]
-    p1 = data.xpos[b1] + data.xmat[b1].reshape(3, 3) @ a1
-    p2 = data.xpos[b2] + data.xmat[b2].reshape(3, 3) @ a2
-    return float(np.linalg.norm(p1 - p2))
+def loop_gap(data: mujoco.MjData, ids: ModelIds) -> float:
+    """Distance (m) between the two distal tips that the loop constraint joins, as of the
+    last kinematics MuJoCo computed (the start of the last substep)."""
+    a, b = data.site_xpos[ids.tip_site], data.site_xpos[ids.tip_2_site]
+    return math.dist((a[0], a[1], a[2]), (b[0], b[1], b[2]))

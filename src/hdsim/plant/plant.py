@@ -85,7 +85,7 @@ class Plant:
         return self.params.resistance * (1.0 + self.rho)
 
     def loop_gap(self) -> float:
-        return loop_gap(self.model, self.data)
+        return loop_gap(self.data, self.ids)
 
     def flexspline_torque(self) -> np.ndarray:
         """τ_s = K_s (q_m/N − q_l) on each load, N·m (eq 1, 4)."""
@@ -93,31 +93,39 @@ class Plant:
         return p.flexspline_stiffness * (self.q_motor / p.gear_ratio - self.q_link)
 
     # -- input chain ---------------------------------------------------------------------
+    def _dac1(self, u: float) -> float:
+        lim, lsb = self.params.dac_limit, self._dac_lsb
+        return round(min(max(u, -lim), lim) / lsb) * lsb
+
+    def _amp1(self, v_dac: float) -> float:
+        p = self.params
+        return min(max(p.amplifier_gain * v_dac, -p.amplifier_limit), p.amplifier_limit)
+
     def dac(self, u: np.ndarray) -> np.ndarray:
         """DAC: clip to ±dac_limit and quantize to dac_bits (6.1)."""
-        v = np.clip(u, -self.params.dac_limit, self.params.dac_limit)
-        return np.round(v / self._dac_lsb) * self._dac_lsb
+        return np.array([self._dac1(float(x)) for x in np.atleast_1d(u)])
 
     def amplifier(self, v_dac: np.ndarray) -> np.ndarray:
         """Gain 3, saturating at ±22.76 V (6.1)."""
-        p = self.params
-        return np.clip(p.amplifier_gain * v_dac, -p.amplifier_limit, p.amplifier_limit)
+        return np.array([self._amp1(float(x)) for x in np.atleast_1d(v_dac)])
 
     def _write_electrics(self) -> None:
         p, m, ids = self.params, self.model, self.ids
-        r = self.resistance
-        m.actuator_gainprm[ids.actuator, 0] = p.torque_constant / r            # eq (2): K_m/R
-        m.dof_damping[ids.rotor_dof] = (p.viscous_friction
-                                        + p.torque_constant * p.back_emf_constant / r)  # eq (2)
+        for j in range(2):
+            r = p.resistance * (1.0 + self.rho[j])
+            m.actuator_gainprm[ids.actuator[j], 0] = p.torque_constant / r          # eq (2): K_m/R
+            m.dof_damping[ids.rotor_dof[j]] = (p.viscous_friction
+                                               + p.torque_constant * p.back_emf_constant / r)
 
     def step(self, u_dac: np.ndarray) -> None:
         """Hold the DAC voltages u_dac (V) for one control period and integrate the physics."""
         m, d, ids = self.model, self.data, self.ids
-        self.v_applied = self.amplifier(self.dac(np.asarray(u_dac, float)))
+        for j in range(2):
+            self.v_applied[j] = self._amp1(self._dac1(float(u_dac[j])))
+            d.ctrl[ids.actuator[j]] = self.v_applied[j]
         self._write_electrics()
         m.dof_frictionloss[ids.rotor_dof] = self.friction.frictionloss(self.q_motor,
                                                                         self.v_motor)
-        d.ctrl[ids.actuator] = self.v_applied
         if self.friction.per_substep:
             for _ in range(self.sim.n_substeps):
                 d.qfrc_applied[ids.rotor_dof] = self.friction.substep_torque(
@@ -126,5 +134,6 @@ class Plant:
         else:
             mujoco.mj_step(m, d, nstep=self.sim.n_substeps)
         # band-limited brush-resistance noise ρ (first-order, seeded), kept so R > 0
-        self.rho = np.clip(self._noise_a * self.rho + self._noise_b * self.rng.standard_normal(2),
-                           -0.5, 0.5)
+        xi = self.rng.standard_normal(2)
+        for j in range(2):
+            self.rho[j] = min(max(self._noise_a * self.rho[j] + self._noise_b * xi[j], -0.5), 0.5)

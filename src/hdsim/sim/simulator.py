@@ -11,6 +11,7 @@ import math
 from collections.abc import Callable
 from dataclasses import dataclass, field
 
+import mujoco
 import numpy as np
 
 from hdsim.catalog import make_controller
@@ -142,12 +143,12 @@ def simulate(config: Config, controller: str, *,
 
 def _divergence(plant: Plant, gap: float, max_gap: float, u: np.ndarray) -> str | None:
     d = plant.data
-    if not (np.all(np.isfinite(d.qpos)) and np.all(np.isfinite(d.qvel))
-            and np.all(np.isfinite(u))):
+    if not math.isfinite(float(d.qpos.sum() + d.qvel.sum() + u[0] + u[1])):  # NaN/inf spread
         return "non-finite state or input"
     if gap > max_gap:
         return f"loop gap {gap * 1e3:.3f} mm exceeds {max_gap * 1e3:.3f} mm"
-    if np.any(d.warning.number > 0):
-        which = int(np.argmax(d.warning.number > 0))
-        return f"MuJoCo warning {which}"
+    warnings = d.warning.number
+    if warnings.any():
+        which = int(np.argmax(warnings > 0))
+        return f"MuJoCo warning {mujoco.mjtWarning(which).name}"
     return None

@@ -7,6 +7,7 @@ inference per element, all in array operations.
 from __future__ import annotations
 
 import numpy as np
+from numba import njit
 
 
 def falling(x: np.ndarray, a: float, b: float) -> np.ndarray:
@@ -52,36 +53,151 @@ def round_half_away(x: np.ndarray) -> np.ndarray:
     return np.sign(x) * np.floor(np.abs(x) + 0.5)
 
 
+@njit(cache=True)
+def _falling1(x: float, a: float, b: float) -> float:
+    if b <= a:
+        return 1.0 if x <= a else 0.0
+    v = (b - x) / (b - a)
+    return 0.0 if v < 0.0 else (1.0 if v > 1.0 else v)
+
+
+@njit(cache=True)
+def _triangle1(x: float, a: float, b: float, c: float) -> float:
+    left = (x - a) / (b - a) if b > a else (1.0 if x >= b else 0.0)
+    right = (c - x) / (c - b) if c > b else (1.0 if x <= b else 0.0)
+    v = min(left, right)
+    return v if v > 0.0 else 0.0
+
+
+@njit(cache=True)
+def _sml1(x: float, abc: np.ndarray, out: np.ndarray) -> None:
+    out[0] = _falling1(x, abc[0], abc[1])
+    out[1] = _triangle1(x, abc[0], abc[1], abc[2])
+    out[2] = 1.0 - _falling1(x, abc[1], abc[2])
+
+
+@njit(cache=True)
+def _nzp1(x: float, ab: np.ndarray, out: np.ndarray) -> None:
+    out[0] = _falling1(x, -ab[0], 0.0)
+    out[1] = _triangle1(x, -ab[1], 0.0, ab[1])
+    out[2] = 1.0 - _falling1(x, 0.0, ab[0])
+
+
+@njit(cache=True)
+def _strengths(table: np.ndarray, small_t: float, row: np.ndarray, col: np.ndarray,
+               w: np.ndarray) -> None:
+    """Per output set (−1, 0, +1): max over its rules of min over their antecedents."""
+    w[:] = 0.0
+    large_t = 1.0 - small_t
+    for r in range(3):
+        for c in range(3):
+            v = min(large_t, min(row[r], col[c]))
+            k = table[r, c] + 1
+            if v > w[k]:
+                w[k] = v
+    if small_t > w[1]:            # "if t is Small^t then 0"
+        w[1] = small_t
+
+
+@njit(cache=True)
+def _cog(w: np.ndarray, universe: np.ndarray, output_mf: np.ndarray) -> float:
+    """Centre of gravity of max_k min(w_k, μ_k(y)) over the sampled universe."""
+    area = 0.0
+    moment = 0.0
+    for i in range(universe.shape[0]):
+        a = 0.0
+        for k in range(3):
+            v = min(w[k], output_mf[k, i])
+            if v > a:
+                a = v
+        area += a
+        moment += a * universe[i]
+    return moment / area if area > 0.0 else 0.0
+
+
+@njit(cache=True)
+def _infer_many(table, small_t, mu_row, mu_col, universe, output_mf, out) -> None:
+    w = np.empty(3)
+    for n in range(out.shape[0]):
+        _strengths(table, small_t[n], mu_row[n], mu_col[n], w)
+        out[n] = _cog(w, universe, output_mf)
+
+
+@njit(cache=True)
+def _infer_crisp(table, elapsed, row_x, col_x, t_ab, row_abc, col_ab, universe, output_mf):
+    """Fuzzify (t − t_α, row input, column input) and infer: the whole of FA1 in one call."""
+    row = np.empty(3)
+    col = np.empty(3)
+    w = np.empty(3)
+    _sml1(row_x, row_abc, row)
+    _nzp1(col_x, col_ab, col)
+    _strengths(table, _falling1(elapsed, t_ab[0], t_ab[1]), row, col, w)
+    return _cog(w, universe, output_mf)
+
+
 class Mamdani:
     """A thesis rule table: "if t is Large^t and row is R and column is C then out", plus
     "if t is Small^t then 0". Output sets are triangles of half-width 1 at −1, 0, +1 on a
-    sampled universe [−2, 2]; every input may be an array (one inference per element)."""
+    sampled universe [−2, 2]. Compiled with numba: the rules run at every sample."""
 
     centres = np.array([-1.0, 0.0, 1.0])
 
     def __init__(self, table: list[list[int]], points: int = 201):
-        self.table = np.asarray(table)
+        self.table = np.asarray(table, dtype=np.int64)
         self.universe = np.linspace(-2.0, 2.0, points)
         self.output_mf = np.stack([triangle(self.universe, c - 1.0, c, c + 1.0)
                                    for c in self.centres])            # (3, Y)
-        self._cells = [self.table == k for k in (-1, 0, 1)]          # cells of each output
-
-    def strengths(self, mu_t: np.ndarray, mu_row: np.ndarray, mu_col: np.ndarray) -> np.ndarray:
-        """Per output set (…, 3): max over its rules of min over their antecedents."""
-        cell = np.minimum(mu_row[..., :, None], mu_col[..., None, :])        # (…, 3, 3)
-        cell = np.minimum(cell, mu_t[..., 1, None, None])                    # and Large^t
-        per_out = np.stack([np.max(np.where(m, cell, 0.0), axis=(-2, -1)) for m in self._cells],
-                           axis=-1)
-        per_out[..., 1] = np.maximum(per_out[..., 1], mu_t[..., 0])          # Small^t → 0
-        return per_out
 
     def infer(self, mu_t: np.ndarray, mu_row: np.ndarray, mu_col: np.ndarray) -> np.ndarray:
-        """Crisp output: centre of gravity of the max of the clipped output sets."""
-        w = self.strengths(mu_t, mu_row, mu_col)
-        agg = np.minimum(w[..., :, None], self.output_mf).max(axis=-2)       # (…, Y)
-        area = agg.sum(axis=-1)
-        moment = agg @ self.universe
-        return np.where(area > 0, moment / np.where(area > 0, area, 1.0), 0.0)
+        """Crisp outputs for fuzzified inputs of any leading shape (…, 2), (…, 3), (…, 3)."""
+        small = np.asarray(mu_t, float)[..., 0]
+        mu_row, mu_col = np.asarray(mu_row, float), np.asarray(mu_col, float)
+        shape = np.broadcast_shapes(small.shape, mu_row.shape[:-1], mu_col.shape[:-1])
+        out = np.empty(int(np.prod(shape)))
+        _infer_many(self.table, np.ascontiguousarray(np.broadcast_to(small, shape).reshape(-1)),
+                    np.ascontiguousarray(np.broadcast_to(mu_row, shape + (3,)).reshape(-1, 3)),
+                    np.ascontiguousarray(np.broadcast_to(mu_col, shape + (3,)).reshape(-1, 3)),
+                    self.universe, self.output_mf, out)
+        return out.reshape(shape)
+
+    def crisp(self, elapsed: float, row_x: float, col_x: float, t_ab, row_abc, col_ab) -> float:
+        """Fuzzify crisp inputs with the membership functions of this module and infer."""
+        return float(_infer_crisp(self.table, elapsed, row_x, col_x, np.asarray(t_ab, float),
+                                  np.asarray(row_abc, float), np.asarray(col_ab, float),
+                                  self.universe, self.output_mf))
+
+
+@njit(cache=True)
+def fa2_flips(t, dt, weights, candidate, active, c_star, omega_integral, t_node, filter_gain,
+              threshold, t_ab, omega_abc, nu_ab, table, universe, output_mf, flips) -> int:
+    """FA2 (eq 50, table 4) for every entered node: advance C_i* and ω_i, infer Δα_i where
+    it could change α_i, write the nodes to flip into ``flips``; returns how many."""
+    row = np.empty(3)
+    col = np.empty(3)
+    w = np.empty(3)
+    count = 0
+    for i in range(weights.shape[0]):
+        if not candidate[i]:
+            continue
+        c = weights[i]
+        c_star[i] += filter_gain * (c - c_star[i])             # C_i* = C_i/(τs + 1)
+        omega_integral[i] += abs(c - c_star[i]) * dt
+        since = t - t_node[i]
+        if since <= t_ab[0]:                                   # Small^t is 1: Δα_i = 0
+            continue
+        _sml1(omega_integral[i] / since, omega_abc, row)       # ω_i
+        _nzp1(abs(c) - threshold, nu_ab, col)                  # ν_i
+        _strengths(table, _falling1(since, t_ab[0], t_ab[1]), row, col, w)
+        if active[i] and w[0] == 0.0:      # no −1 rule fires: the output cannot be < 0
+            continue
+        if not active[i] and w[2] == 0.0:  # no +1 rule fires: the output cannot be > 0
+            continue
+        y = _cog(w, universe, output_mf)
+        r = np.sign(y) * np.floor(abs(y) + 0.5)                # Round
+        if (active[i] and r < 0) or (not active[i] and r > 0):
+            flips[count] = i
+            count += 1
+    return count
 
 
 NEG, ZERO, POS = -1, 0, 1

@@ -18,10 +18,8 @@ from hdsim.structural.fuzzy import (
     TABLE_1,
     TABLE_4,
     Mamdani,
-    negative_zero_positive,
+    fa2_flips,
     round_half_away,
-    small_large,
-    small_medium_large,
 )
 
 STRUCTURAL: Registry = Registry("structural rule")
@@ -96,8 +94,10 @@ class FuzzyRule(StructuralRule):
         self.t_node = np.zeros(n)            # t_i^α
         self.c_star = np.zeros(n)            # C_i*
         self.omega_integral = np.zeros(n)    # ∫_{t_i^α}^t |C_i − C_i*| dt
-        self.last_fa1 = 0
-        self.last_fa2 = np.zeros(n, int)
+        self._flips = np.zeros(n, np.int64)
+        self._fa2_args = (np.asarray(self.params.t_small, float),
+                          np.asarray(self.params.omega, float), np.asarray(self.params.nu, float),
+                          self.fa2.table, self.fa2.universe, self.fa2.output_mf, self._flips)
 
     # -- FA1 ------------------------------------------------------------------------------
     def fa1_inputs(self, t: float, e_counts: float) -> tuple[float, float, float]:
@@ -116,15 +116,7 @@ class FuzzyRule(StructuralRule):
 
     def fa1_output(self, alpha: float, beta: float, elapsed: float) -> float:
         p = self.params
-        return float(self.fa1.infer(small_large(elapsed, p.t_small),
-                                    small_medium_large(alpha, p.alpha),
-                                    negative_zero_positive(beta, p.beta)))
-
-    # -- FA2 ------------------------------------------------------------------------------
-    def fa2_output(self, nu: np.ndarray, omega: np.ndarray, elapsed: np.ndarray) -> np.ndarray:
-        p = self.params
-        return self.fa2.infer(small_large(elapsed, p.t_small), small_medium_large(omega, p.omega),
-                              negative_zero_positive(nu, p.nu))
+        return self.fa1.crisp(elapsed, alpha, beta, p.t_small, p.alpha, p.beta)
 
     def step(self, t: float, e_counts: float, network: Network) -> None:
         p, dt = self.params, self.dt
@@ -132,7 +124,6 @@ class FuzzyRule(StructuralRule):
         # while Small^t is 1 only the rule "→ 0" fires: the output is 0 without inference
         dwell = elapsed > p.t_small[0]
         change = int(round_half_away(self.fa1_output(alpha, beta, elapsed))) if dwell else 0
-        self.last_fa1 = change
         if change > 0 and self.next_node < network.n:
             i = self.next_node
             network.enter(i, t, "FA1 add")
@@ -149,27 +140,14 @@ class FuzzyRule(StructuralRule):
 
         if not p.fa2:
             return
-        c = np.nonzero(network.candidate)[0]
-        if len(c) == 0:
-            return
-        w = network.weights[c]
-        self.c_star[c] += (1.0 - math.exp(-dt / p.weight_filter_tau)) * (w - self.c_star[c])
-        self.omega_integral[c] += np.abs(w - self.c_star[c]) * dt
-        since = t - self.t_node[c]
-        omega = np.where(since > 0, self.omega_integral[c] / np.maximum(since, 1e-12), 0.0)
-        nu = np.abs(w) - p.weight_threshold                       # eq (50)
-        ready = since > p.t_small[0]                              # past Small^t's plateau
-        out = np.zeros(len(c), int)
-        if ready.any():
-            out[ready] = round_half_away(
-                self.fa2_output(nu[ready], omega[ready], since[ready])).astype(int)
-        self.last_fa2[:] = 0
-        self.last_fa2[c] = out
-        flips = c[((out < 0) & network.active[c]) | ((out > 0) & ~network.active[c])]
-        for i in flips:
+        gain = 1.0 - math.exp(-dt / p.weight_filter_tau)
+        count = fa2_flips(t, dt, network.weights, network.candidate, network.active, self.c_star,
+                          self.omega_integral, self.t_node, gain, p.weight_threshold,
+                          *self._fa2_args)
+        for i in self._flips[:count]:
             on = not network.active[i]
-            network.set_active(i, on, t, "FA2 bring back" if on else "FA2 remove")
-            self._node_changed(i, t)
+            network.set_active(int(i), on, t, "FA2 bring back" if on else "FA2 remove")
+            self._node_changed(int(i), t)
             self._count_changed(t)
 
     def _node_changed(self, i: int, t: float) -> None:
