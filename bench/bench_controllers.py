@@ -64,6 +64,8 @@ def main() -> None:
                              ("static-rbf", "rbf", "static"),
                              ("static-fourier", "fourier", "static"),
                              ("fuzzy-wavelet", "wavelet", "fuzzy"),
+                             ("fuzzy-rbf", "rbf", "fuzzy"),
+                             ("fuzzy-fourier", "fourier", "fuzzy"),
                              ("sanner-wavelet", "wavelet", "sanner")):
         cells = []
         for n in SIZES:

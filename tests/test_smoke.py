@@ -78,7 +78,9 @@ def test_hdsim_run_every_controller(tmp_path, name):
 def test_bench_scripts_run():
     """The benchmarks run (their timings live in docs/PERFORMANCE.md, not in tests)."""
     for args in (["bench/bench_controllers.py", "--repeats", "1", "--samples", "20"],
-                 ["bench/bench_run.py", "--duration", "0.2", "--methods", "pi,fuzzy-wavelet"]):
+                 ["bench/bench_run.py", "--duration", "0.2", "--methods", "pi,fuzzy-wavelet"],
+                 ["bench/bench_compare.py", "--repeats", "1", "--duration", "0.2",
+                  "--rerun", "off"]):
         proc = subprocess.run([sys.executable, *args], capture_output=True, text=True,
                               cwd=REPO_ROOT, timeout=600)
         assert proc.returncode == 0, proc.stderr
