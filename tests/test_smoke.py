@@ -96,3 +96,39 @@ def test_missing_viewer_neither_hangs_nor_loses_the_file(tmp_path):
     assert proc.returncode == 0, proc.stderr
     assert "no viewer" in proc.stdout
     assert (out / "run.rrd").stat().st_size > 0
+
+
+def test_a_diverged_run_stops_says_why_and_keeps_its_series(tmp_path):
+    """A loop gap past tolerance stops the run at once; the files keep the samples so far
+    and say diverged; the compare marks it in its table instead of averaging it in."""
+    cfg = tmp_path / "strict.yaml"
+    cfg.write_text("sim:\n  max_loop_gap: 1.0e-12\n")
+    out = tmp_path / "run"
+    proc = subprocess.run([sys.executable, "-m", "hdsim", "run", "--controller", "pi",
+                           "--duration", "1", "--config", str(cfg), "--out", str(out),
+                           "--rerun", "off"], capture_output=True, text=True, cwd=REPO_ROOT,
+                          timeout=120)
+    assert proc.returncode == 1 and "diverged: t = " in proc.stdout and "loop gap" in proc.stdout
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["diverged"] and "loop gap" in summary["diverged_reason"]
+    n = pq.read_table(out / "timeseries.parquet").num_rows
+    assert 0 < n < 2 * 1000
+    cmp_cfg = tmp_path / "cmp.yaml"
+    cmp_cfg.write_text("compare:\n  methods: [pi]\nsim:\n  max_loop_gap: 1.0e-12\n")
+    proc = subprocess.run([sys.executable, "-m", "experiments.compare", "--config", str(cmp_cfg),
+                           "--duration", "1", "--out", str(tmp_path / "cmp"), "--rerun", "off"],
+                          capture_output=True, text=True, cwd=REPO_ROOT, timeout=120)
+    assert proc.returncode == 0, proc.stderr
+    assert "| yes (1) |" in proc.stdout and "diverged: pi seed 0" in proc.stdout
+
+
+def test_compare_gives_the_same_numbers_for_any_worker_count(tmp_path):
+    tables = []
+    for workers in ("1", "2"):
+        out = tmp_path / f"w{workers}"
+        subprocess.run([sys.executable, "-m", "experiments.compare", "--duration", "0.5",
+                        "--methods", "pi,fuzzy-wavelet", "--workers", workers, "--out", str(out),
+                        "--rerun", "off"], check=True, capture_output=True, cwd=REPO_ROOT,
+                       timeout=300)
+        tables.append((out / "compare.csv").read_text())
+    assert tables[0] == tables[1]

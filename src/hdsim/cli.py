@@ -33,8 +33,8 @@ def add_common(parser: argparse.ArgumentParser) -> None:
 
 
 def check_common(args) -> tuple[str, str | None]:
-    if args.duration is not None and not (args.duration > 0 and args.duration < 1e6):
-        raise UsageError(f"--duration: expected seconds > 0, got {args.duration}")
+    if args.duration is not None and not 0 < args.duration <= 3600:
+        raise UsageError(f"--duration: expected seconds in (0, 3600], got {args.duration}")
     if args.out is not None and args.out.exists() and not args.out.is_dir():
         raise UsageError(f"--out: {args.out} exists and is not a folder")
     try:

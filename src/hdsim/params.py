@@ -23,9 +23,12 @@ def bounded(default: Any, lo: float | None = None, hi: float | None = None,
     return field(default=default, metadata={"lo": lo, "hi": hi, "lo_open": lo_open})
 
 
+MAX_MAGNITUDE = 1e9  # larger than any physical value here: beyond it, input is a typo
+
+
 def positive(default: Any) -> Any:
-    """A dataclass field that must be a finite number > 0."""
-    return bounded(default, lo=0.0, lo_open=True)
+    """A dataclass field that must be a number in (0, 1e9]."""
+    return bounded(default, lo=0.0, hi=MAX_MAGNITUDE, lo_open=True)
 
 
 def _type_name(tp: Any) -> str:

@@ -16,7 +16,6 @@ class Controller:
     """
 
     network = None
-    structural = None
 
     def __init__(self) -> None:
         self.u_k = self.u_a = self.u_sl = 0.0

@@ -53,8 +53,6 @@ def uniform_layout(levels: int, per_level: int) -> tuple[np.ndarray, np.ndarray,
 class NodeBasis:
     """A list of nodes; subclasses define ``_shape`` on the wrapped offset."""
 
-    has_position = True
-
     def __init__(self, level: np.ndarray, dilation: np.ndarray, centre: np.ndarray):
         self.level = np.asarray(level, int)
         self.dilation = np.asarray(dilation, float)
@@ -130,8 +128,6 @@ class RBFBasis(NodeBasis):
 class FourierBasis(NodeBasis):
     """cos(n x), sin(n x), n = 1..H in that order. Eq (12) as printed, sin(ix/2) with
     l = 2π, is not 2π-periodic for odd i; the harmonics of the 2π period are used instead."""
-
-    has_position = False
 
     def __init__(self, harmonics: int):
         n = np.repeat(np.arange(1, harmonics + 1), 2)

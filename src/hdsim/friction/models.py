@@ -113,5 +113,4 @@ class LuGre(FrictionModel):
 
 
 def make_friction(params: FrictionParams, volt_to_torque: float) -> FrictionModel:
-    model = FRICTION_MODELS.get(params.model)(params, volt_to_torque)
-    return model
+    return FRICTION_MODELS.get(params.model)(params, volt_to_torque)

@@ -38,7 +38,6 @@ class Encoder:
         self.edge_t = np.full(self.n, -np.inf)       # time of the last edge
         self.edge_dt = np.full(self.n, np.inf)       # time between the last two edges
         self.edge_dir = np.zeros(self.n)             # direction of the last edge
-        self.velocity = np.zeros(self.n)
 
     def read(self, q: np.ndarray, t: float) -> tuple[np.ndarray, np.ndarray]:
         """Counts and velocity estimate (rad/s) at time t for true shaft angles q (rad)."""
@@ -57,7 +56,6 @@ class Encoder:
                 interval = max(self.edge_dt[j], since)             # a slowing shaft bounds it
                 vel[j] = self.edge_dir[j] * self.pitch / interval  # inverse time
         self.count, self.q_prev, self.t_prev = count, np.array(q, float), t
-        self.velocity = vel
         return count, vel
 
     def _edges(self, j: int, moved: int, q0: float, q1: float, t: float) -> None:

@@ -23,7 +23,6 @@ class ModelIds:
     actuator: np.ndarray       # motor_1, motor_2
     tip_site: int              # tip of distal_1 (carries the end effector)
     tip_2_site: int            # tip of distal_2, held on tip_site by the loop constraint
-    loop_eq: int
 
 
 def load_model(params: PlantParams, path=MODEL_PATH) -> tuple[mujoco.MjModel, ModelIds]:
@@ -51,7 +50,6 @@ def load_model(params: PlantParams, path=MODEL_PATH) -> tuple[mujoco.MjModel, Mo
         actuator=np.array([model.actuator(f"motor_{i}").id for i in MOTORS]),
         tip_site=model.site("tip").id,
         tip_2_site=model.site("tip_2").id,
-        loop_eq=model.equality("loop").id,
     )
     return model, ids
 

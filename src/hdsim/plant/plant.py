@@ -17,24 +17,24 @@ import mujoco
 import numpy as np
 
 from hdsim.friction import FrictionModel, FrictionParams, make_friction
-from hdsim.params import ConfigError, positive
+from hdsim.params import ConfigError, bounded, positive
 from hdsim.plant.model import load_model, loop_gap
 from hdsim.plant.params import PlantParams
 
 
 @dataclass(frozen=True)
 class SimParams:
-    sim_dt: float = positive(0.00025)   # s, physics substep
-    ctrl_dt: float = positive(0.001)    # s, control sample (6.2.4)
-    duration: float = positive(120.0)   # s, run length (6.3)
-    seed: int = 0                       # seeds the one numpy Generator of a run
+    sim_dt: float = bounded(0.00025, lo=1e-6, hi=0.01)  # s, physics substep
+    ctrl_dt: float = bounded(0.001, lo=1e-5, hi=0.1)    # s, control sample (6.2.4)
+    duration: float = bounded(120.0, lo=0.0, hi=3600.0, lo_open=True)  # s, run length (6.3)
+    seed: int = bounded(0, lo=0)        # seeds the one numpy Generator of a run
     max_loop_gap: float = positive(1e-4)  # m, loop gap that stops a run as diverged
 
     def check(self, prefix: str = "sim") -> None:
         ratio = self.ctrl_dt / self.sim_dt
-        if abs(ratio - round(ratio)) > 1e-9 or round(ratio) < 1:
+        if abs(ratio - round(ratio)) > 1e-9 or not 1 <= round(ratio) <= 1000:
             raise ConfigError(
-                f"config key '{prefix}.ctrl_dt': must be a whole multiple of sim_dt "
+                f"config key '{prefix}.ctrl_dt': must be 1 to 1000 whole multiples of sim_dt "
                 f"({self.ctrl_dt} / {self.sim_dt} = {ratio:g})"
             )
 
@@ -86,11 +86,6 @@ class Plant:
 
     def loop_gap(self) -> float:
         return loop_gap(self.data, self.ids)
-
-    def flexspline_torque(self) -> np.ndarray:
-        """τ_s = K_s (q_m/N − q_l) on each load, N·m (eq 1, 4)."""
-        p = self.params
-        return p.flexspline_stiffness * (self.q_motor / p.gear_ratio - self.q_link)
 
     # -- input chain ---------------------------------------------------------------------
     def _dac1(self, u: float) -> float:

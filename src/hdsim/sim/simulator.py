@@ -49,7 +49,7 @@ class Run:
         return float(self.t_s[-1] + self.config.sim.ctrl_dt) if len(self.t_s) else 0.0
 
 
-def _true_weights_grid(points: int = 360) -> np.ndarray:
+def _estimate_grid(points: int = 360) -> np.ndarray:
     return np.linspace(0.0, 2.0 * math.pi, points, endpoint=False)
 
 
@@ -116,10 +116,10 @@ def simulate(config: Config, controller: str, *,
         if k % arm_every == 0:
             arm_t.append(t + sim.ctrl_dt)
             arm_xyz.append(plant.data.xpos[arm_ids].copy())
-        reason = _divergence(plant, gap[k], sim.max_loop_gap, u)
+        reason = _divergence(plant, gap[k], sim.max_loop_gap, u, ctrls)
         if reason is not None:
             diverged = f"t = {t + sim.ctrl_dt:.3f} s: {reason}"
-            done = k + 1
+            done = k if reason.startswith("non-finite") else k + 1  # keep finite samples only
             break
         if progress is not None and (k + 1) % 1000 == 0:
             progress(k + 1, steps)
@@ -135,16 +135,17 @@ def simulate(config: Config, controller: str, *,
         basis = networks[0].basis
         run.node_position_deg = basis.position_deg
         run.node_level = basis.level
-        grid = _true_weights_grid()
+        grid = _estimate_grid()
         run.final_estimates = [{"q_rad": grid, "f_hat_V": n.estimate(grid),
                                 "f_true_V": plant.friction.profile(grid)} for n in networks]
     return run
 
 
-def _divergence(plant: Plant, gap: float, max_gap: float, u: np.ndarray) -> str | None:
+def _divergence(plant: Plant, gap: float, max_gap: float, u: np.ndarray, ctrls) -> str | None:
     d = plant.data
-    if not math.isfinite(float(d.qpos.sum() + d.qvel.sum() + u[0] + u[1])):  # NaN/inf spread
-        return "non-finite state or input"
+    parts = sum(c.u_k + c.u_a + c.u_sl for c in ctrls)
+    if not math.isfinite(float(d.qpos.sum() + d.qvel.sum() + u[0] + u[1] + parts)):
+        return "non-finite state, input or controller output"  # NaN and inf spread through sums
     if gap > max_gap:
         return f"loop gap {gap * 1e3:.3f} mm exceeds {max_gap * 1e3:.3f} mm"
     warnings = d.warning.number
