@@ -15,12 +15,10 @@ import csv
 import io
 import os
 import sys
-from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
 import numpy as np
 import yaml
-from tqdm import tqdm
 
 import hdsim.catalog  # noqa: F401  (registers the controllers)
 from hdsim.cli import Parser, UsageError, add_common, check_common, main_guard
@@ -61,17 +59,6 @@ def read_compare_config(path: Path) -> tuple[Config, list[str], int]:
     if isinstance(seeds, bool) or not isinstance(seeds, int) or seeds < 1:
         raise ConfigError(f"config key 'compare.seeds': expected a whole number >= 1, got {seeds!r}")
     return overlay(Config(), data), methods, seeds
-
-
-def _one(job: tuple[Config, str, int, Path]):
-    from hdsim.sim.io import write_run
-    from hdsim.sim.simulator import simulate
-
-    config, method, seed, out = job
-    config = overlay(config, {"sim": {"seed": seed}})
-    run = simulate(config, method)
-    write_run(run, out / "runs" / method / f"seed{seed}", with_config=False)
-    return method, seed, run
 
 
 def table_rows(runs: dict[tuple[str, int], object]) -> list[dict]:
@@ -145,25 +132,16 @@ def main(argv: list[str] | None = None) -> int:
 
 def compare(config: Config, methods: list[str], seeds: int, out: Path, mode: str,
             url: str | None, workers: int) -> int:
+    from hdsim.sim.batch import run_jobs
     from hdsim.sim.io import write_text
     from hdsim.viz.figures import all_figures
     from hdsim.viz.recording import log_run, open_recording
 
     base_seed = config.sim.seed
-    jobs = [(config, m, base_seed + k, out) for m in methods for k in range(seeds)]
-    runs: dict[tuple[str, int], object] = {}
-    bar = tqdm(total=len(jobs), desc="compare", unit="run", file=sys.stderr)
-    if workers > 1 and len(jobs) > 1:
-        with ProcessPoolExecutor(max_workers=min(workers, len(jobs))) as pool:
-            for method, seed, run in pool.map(_one, jobs):
-                runs[(method, seed)] = run
-                bar.update()
-    else:
-        for job in jobs:
-            method, seed, run = _one(job)
-            runs[(method, seed)] = run
-            bar.update()
-    bar.close()
+    keys = [(m, base_seed + k) for m in methods for k in range(seeds)]
+    jobs = [(overlay(config, {"sim": {"seed": seed}}), m, out / "runs" / m / f"seed{seed}")
+            for m, seed in keys]
+    runs = dict(zip(keys, run_jobs(jobs, workers, "compare"), strict=True))
 
     rows = table_rows(runs)
     buf = io.StringIO()

@@ -18,7 +18,8 @@ YAML_FILES = sorted(p for p in REPO_ROOT.rglob("*.yaml")
 def test_every_yaml_in_the_repo_loads(path):
     if path.parent.name == "configs" and path.parent.parent.name == "experiments":
         from experiments.compare import read_compare_config
-        read_compare_config(path)
+        from experiments.faults import read_config
+        {"compare.yaml": read_compare_config, "faults.yaml": read_config}[path.name](path)
     else:
         load_config(path)
 
@@ -35,6 +36,8 @@ def test_every_yaml_in_the_repo_loads(path):
     ({"fuzzy": {"alpha": [1, 2]}}, "fuzzy.alpha"),
     ({"adaptive": {"lam": float("nan")}}, "adaptive.lam"),
     ({"nonsense": {}}, "nonsense"),
+    ({"faults": {"kind": "gremlins"}}, "faults.kind"),
+    ({"faults": {"motor": 3}}, "faults.motor"),
 ])
 def test_bad_values_name_their_key(data, key):
     with pytest.raises(ConfigError) as err:

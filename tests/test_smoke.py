@@ -132,3 +132,30 @@ def test_compare_gives_the_same_numbers_for_any_worker_count(tmp_path):
                        timeout=300)
         tables.append((out / "compare.csv").read_text())
     assert tables[0] == tables[1]
+
+
+@pytest.mark.parametrize("sig", ["SIGTERM", "SIGINT"])
+def test_interrupted_compare_keeps_finished_runs_whole(tmp_path, sig):
+    import signal
+    import time
+
+    out = tmp_path / "cmp"
+    proc = subprocess.Popen([sys.executable, "-m", "experiments.compare", "--duration", "3",
+                             "--out", str(out), "--rerun", "off", "--workers", "2"],
+                            cwd=REPO_ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                            text=True)
+    deadline = time.monotonic() + 240
+    while not list(out.glob("runs/*/seed0/summary.json")) and time.monotonic() < deadline:
+        time.sleep(0.1)
+    proc.send_signal(getattr(signal, sig))
+    _, err = proc.communicate(timeout=240)
+    assert proc.returncode == 130, err
+    assert "interrupted" in err
+    finished = list(out.glob("runs/*/seed0"))
+    assert finished
+    for folder in finished:
+        assert {p.name for p in folder.iterdir()} == {"timeseries.parquet", "events.parquet",
+                                                      "summary.json"}
+        _check_run_folder(folder)
+    assert not [p for p in out.rglob("*") if p.name.endswith(".tmp")]
+    assert not (out / "compare.csv").exists()

@@ -4,6 +4,7 @@ checks before anything is simulated, one-line errors with exit code 2."""
 from __future__ import annotations
 
 import argparse
+import signal
 import sys
 from collections.abc import Callable
 from pathlib import Path
@@ -43,8 +44,14 @@ def check_common(args) -> tuple[str, str | None]:
         raise UsageError(str(exc)) from None
 
 
+def _terminate(signum, frame):
+    raise KeyboardInterrupt
+
+
 def main_guard(body: Callable[[], int]) -> int:
-    """Run ``body``; a configuration or usage problem prints one line and returns 2."""
+    """Run ``body``; a configuration or usage problem prints one line and returns 2; Ctrl-C
+    or SIGTERM stops it with every finished file whole (they are written atomically)."""
+    signal.signal(signal.SIGTERM, _terminate)
     try:
         return body()
     except (ConfigError, UsageError, UnknownNameError) as exc:

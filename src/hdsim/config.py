@@ -16,6 +16,7 @@ from hdsim.controllers.reference import ReferenceParams
 from hdsim.friction import FrictionParams
 from hdsim.params import ConfigError, overlay, to_dict
 from hdsim.plant import PlantParams, SimParams
+from hdsim.plant.faults import FaultParams
 from hdsim.structural import FuzzyParams, SannerParams, StaticParams
 
 
@@ -32,6 +33,7 @@ class Config:
     static: StaticParams = field(default_factory=StaticParams)
     pi: PIParams = field(default_factory=PIParams)
     openloop: OpenLoopParams = field(default_factory=OpenLoopParams)
+    faults: FaultParams = field(default_factory=FaultParams)
 
     def as_dict(self) -> dict[str, Any]:
         return to_dict(self)

@@ -63,6 +63,7 @@ class Plant:
         mujoco.mj_forward(self.model, self.data)
         self.rng = rng
         self.rho = self.params.brush_noise_std * rng.standard_normal(2)
+        self.resistance_scale = np.ones(2)      # a resistance-step fault changes it
         self.friction.reset(rng)
         self.v_applied = np.zeros(2)
         self._write_electrics()
@@ -82,7 +83,7 @@ class Plant:
 
     @property
     def resistance(self) -> np.ndarray:
-        return self.params.resistance * (1.0 + self.rho)
+        return self.params.resistance * self.resistance_scale * (1.0 + self.rho)
 
     def loop_gap(self) -> float:
         return loop_gap(self.data, self.ids)
@@ -107,7 +108,7 @@ class Plant:
     def _write_electrics(self) -> None:
         p, m, ids = self.params, self.model, self.ids
         for j in range(2):
-            r = p.resistance * (1.0 + self.rho[j])
+            r = p.resistance * self.resistance_scale[j] * (1.0 + self.rho[j])
             m.actuator_gainprm[ids.actuator[j], 0] = p.torque_constant / r          # eq (2): K_m/R
             m.dof_damping[ids.rotor_dof[j]] = (p.viscous_friction
                                                + p.torque_constant * p.back_emf_constant / r)

@@ -18,6 +18,7 @@ from hdsim.catalog import make_controller
 from hdsim.config import Config
 from hdsim.controllers.reference import ReferenceModel
 from hdsim.plant import Encoder, Plant
+from hdsim.plant.faults import Faults
 
 SERIES = ("e_counts", "u_V", "u_k_V", "u_a_V", "u_sl_V", "m", "n_nodes", "x_counts",
           "x_m_counts", "q_m_rad", "v_est_rad_s", "v_true_rad_s", "resistance_ohm")
@@ -68,6 +69,8 @@ def simulate(config: Config, controller: str, *,
     encoder = Encoder(p.encoder_counts, sim.ctrl_dt, p.velocity_switch_counts,
                       p.velocity_timeout)
     encoder.reset(plant.q_motor.copy())
+    faults = Faults(config.faults)
+    faults.reset()
 
     steps = int(round(sim.duration / sim.ctrl_dt))
     cpr = p.counts_per_rad
@@ -90,7 +93,7 @@ def simulate(config: Config, controller: str, *,
     for k in range(steps):
         t = k * sim.ctrl_dt
         q_true = plant.q_motor.copy()
-        count, vel = encoder.read(q_true, t)
+        count, vel = faults.sense(t, *encoder.read(q_true, t))
         for j in range(2):
             ref = refs[j].sample(t)
             c = ctrls[j]
@@ -110,7 +113,8 @@ def simulate(config: Config, controller: str, *,
             snapshots.append({"t_s": t, "active": np.stack([n.active for n in networks]),
                               "weights": np.stack([n.weights for n in networks]),
                               "c0": np.array([n.c0 for n in networks])})
-        plant.step(u)
+        faults.change_plant(t, plant)
+        plant.step(faults.actuate(t, u))
         gap[k] = plant.loop_gap()
         tip[k] = plant.data.site_xpos[tip_id, :2]
         if k % arm_every == 0:
