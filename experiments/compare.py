@@ -19,6 +19,7 @@ from pathlib import Path
 
 import numpy as np
 import yaml
+from scipy import stats
 
 import hdsim.catalog  # noqa: F401  (registers the controllers)
 from hdsim.cli import Parser, UsageError, add_common, check_common, main_guard
@@ -61,15 +62,12 @@ def read_compare_config(path: Path) -> tuple[Config, list[str], int]:
     return overlay(Config(), data), methods, seeds
 
 
-def table_rows(runs: dict[tuple[str, int], object]) -> list[dict]:
-    from hdsim.sim.metrics import motor_metrics
-
+def table_rows(results: dict[tuple[str, int], list[dict]]) -> list[dict]:
     rows = []
-    for (method, seed), run in runs.items():
-        for motor in (1, 2):
-            m = motor_metrics(run, motor)
+    for (method, seed), metrics in results.items():
+        for m in metrics:
             thesis = THESIS.get(method, (None, None))
-            rows.append({"method": method, "seed": seed, "motor": motor,
+            rows.append({"method": method, "seed": seed, "motor": m["motor"],
                          **{k: m[k] for k in CSV_COLUMNS[3:9]},
                          "thesis_pi_index": thesis[0], "thesis_avg_nodes": thesis[1]})
     return rows
@@ -103,7 +101,9 @@ def main(argv: list[str] | None = None) -> int:
     add_common(parser)
     parser.add_argument("--seeds", type=int, help="seeds per method (default from the config)")
     parser.add_argument("--methods", help="comma-separated controller names")
-    parser.add_argument("--workers", type=int, default=None, help="processes (default: cores)")
+    parser.add_argument("--workers", type=int, default=None,
+                        help="worker processes of the local dask cluster (default: cores)")
+    parser.add_argument("--scheduler", help="address of an existing dask scheduler")
 
     def body() -> int:
         args = parser.parse_args(argv)
@@ -125,51 +125,75 @@ def main(argv: list[str] | None = None) -> int:
         if workers < 1:
             raise UsageError(f"--workers: expected a whole number >= 1, got {workers}")
         out = args.out or Path("results") / "compare"
-        return compare(config, methods, seeds, out, mode, url, workers)
+        return compare(config, methods, seeds, out, mode, url, workers, args.scheduler)
 
     return main_guard(body)
 
 
 def compare(config: Config, methods: list[str], seeds: int, out: Path, mode: str,
-            url: str | None, workers: int) -> int:
-    from hdsim.sim.batch import run_jobs
+            url: str | None, workers: int, scheduler: str | None = None) -> int:
+    from hdsim.sim.batch import Job, run_jobs
     from hdsim.sim.io import write_text
     from hdsim.viz.figures import all_figures
     from hdsim.viz.recording import log_run, open_recording
 
     base_seed = config.sim.seed
     keys = [(m, base_seed + k) for m in methods for k in range(seeds)]
-    jobs = [(overlay(config, {"sim": {"seed": seed}}), m, out / "runs" / m / f"seed{seed}")
-            for m, seed in keys]
-    runs = dict(zip(keys, run_jobs(jobs, workers, "compare"), strict=True))
+    jobs = [Job(overlay(config, {"sim": {"seed": seed}}), m, out / "runs" / m / f"seed{seed}",
+                keep=seed == base_seed) for m, seed in keys]
+    results = run_jobs(jobs, out / "cache", "compare", workers, scheduler)
+    by_key = dict(zip(keys, results, strict=True))
 
-    rows = table_rows(runs)
+    rows = table_rows({k: r.metrics for k, r in by_key.items()})
     buf = io.StringIO()
     writer = csv.DictWriter(buf, fieldnames=CSV_COLUMNS, lineterminator="\n")
     writer.writeheader()
     writer.writerows(rows)
     write_text(out / "compare.csv", buf.getvalue())
     table = summary_table(rows, methods)
-    duration = config.sim.duration
+    if seeds > 1:
+        table += "\n" + seed_statistics(rows, methods)
     header = (f"# hdsim compare\n\n{len(methods)} methods × {seeds} seed(s) from seed {base_seed}, "
-              f"{duration:g} s, both motors. PI index = mean e² in encoder counts (eq 52); "
-              f"nodes = mean active nodes of the last 20 s.\n\n")
+              f"{config.sim.duration:g} s, both motors. PI index = mean e² in encoder counts "
+              f"(eq 52); nodes = mean active nodes of the last 20 s.\n\n")
     write_text(out / "compare.md", header + table)
     run_config = {"compare": {"methods": methods, "seeds": seeds}, **config.as_dict()}
     write_text(out / "config.yaml", yaml.safe_dump(run_config, sort_keys=False))
 
-    first = {m: runs[(m, base_seed)] for m in methods}
+    first = {m: by_key[(m, base_seed)].run for m in methods}
     all_figures(first, out / "figures")
     rec = open_recording(mode, url, out / "compare.rrd" if mode != "off" else None, methods)
     if rec is not None:
         for m, run in first.items():
             log_run(rec, run, m)
     print(table, end="")
-    diverged = [f"{m} seed {s}: {r.diverged}" for (m, s), r in runs.items() if r.diverged]
-    for d in diverged:
-        print(f"diverged: {d}")
+    for (m, s), r in by_key.items():
+        if r.metrics[0]["diverged"]:
+            print(f"diverged: {m} seed {s} (see runs/{m}/seed{s}/summary.json)")
     print(f"wrote {out}")
     return 0
+
+
+def seed_statistics(rows: list[dict], methods: list[str]) -> str:
+    """Mean and 95 % confidence interval over seeds of the PI index (mean of both motors),
+    and a paired t-test across seeds between neighbours in the resulting ranking."""
+    per_seed = {m: {} for m in methods}
+    for r in rows:
+        per_seed[r["method"]].setdefault(r["seed"], []).append(r["pi_index"])
+    samples = {m: np.array([np.mean(v) for _, v in sorted(d.items())]) for m, d in per_seed.items()}
+    lines = ["| rank | method | PI index, mean over seeds | 95 % CI (t) | seeds |",
+             "|---|---|---|---|---|"]
+    ranked = sorted(methods, key=lambda m: float(np.mean(samples[m])))
+    for rank, m in enumerate(ranked, 1):
+        x = samples[m]
+        half = stats.t.ppf(0.975, len(x) - 1) * np.std(x, ddof=1) / np.sqrt(len(x))
+        lines.append(f"| {rank} | {m} | {np.mean(x):.2f} | ± {half:.2f} | {len(x)} |")
+    lines += ["", "| pair (better < worse) | paired t-test across seeds, p | differ at 5 %? |",
+              "|---|---|---|"]
+    for a, b in zip(ranked, ranked[1:], strict=False):
+        p = float(stats.ttest_rel(samples[a], samples[b]).pvalue)
+        lines.append(f"| {a} < {b} | {p:.3g} | {'yes' if p < 0.05 else 'no'} |")
+    return "\n".join(lines) + "\n"
 
 
 if __name__ == "__main__":

@@ -83,19 +83,18 @@ def main(argv: list[str] | None = None) -> int:
 
 def run(config: Config, methods: list[str], faults: list[FaultParams], out: Path,
         workers: int) -> int:
-    from hdsim.sim.batch import run_jobs
+    from hdsim.sim.batch import Job, run_jobs
     from hdsim.sim.io import write_text
-    from hdsim.sim.metrics import motor_metrics
 
     keys = [(m, k) for m in methods for k in range(len(faults))]
-    jobs = [(overlay(config, {"faults": vars(faults[k])}), m, out / "runs" / m / f"fault{k}")
+    jobs = [Job(overlay(config, {"faults": vars(faults[k])}), m, out / "runs" / m / f"fault{k}")
             for m, k in keys]
-    runs = run_jobs(jobs, workers, "faults")
+    results = run_jobs(jobs, out / "cache", "faults", workers)
     bound = 2.0 * config.adaptive.working_range_counts
     rows = []
-    for (method, k), result in zip(keys, runs, strict=True):
+    for (method, k), result in zip(keys, results, strict=True):
         f = faults[k]
-        m = motor_metrics(result, f.motor)
+        m = result.metrics[f.motor - 1]
         rows.append({"method": method, "fault": fault_name(f), "motor": f.motor,
                      "pi_index": m["pi_index"], "max_abs_e_counts": m["max_abs_e_counts"],
                      "sliding_fraction": m["sliding_fraction"],

@@ -1,0 +1,158 @@
+"""A grid over any config keys × seeds, for every method.
+
+    python -m experiments.sweep --grid FILE.yaml [--duration S] [--workers N]
+                                [--scheduler ADDRESS] [--out DIR]
+
+FILE.yaml holds ``sweep: {methods, seeds, grid: {dotted.key: [values…]}}`` beside config
+sections (see experiments/configs/sweep.yaml). Writes DIR/sweep.csv (one row per method,
+grid point, seed and motor) and DIR/figures/<metric>_vs_<key>.png (mean over seeds,
+motors and the other keys). Resumable like the compare: done runs are not run again.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import itertools
+import os
+import sys
+from pathlib import Path
+
+import numpy as np
+
+import hdsim.catalog  # noqa: F401  (registers the controllers)
+from hdsim.cli import Parser, UsageError, main_guard
+from hdsim.config import Config, read_yaml
+from hdsim.controllers.base import CONTROLLERS
+from hdsim.params import ConfigError, overlay
+
+METRICS = ("pi_index", "avg_nodes_last20s", "max_abs_e_counts", "sliding_fraction")
+
+
+def nested(dotted: str, value) -> dict:
+    """"a.b.c", v → {"a": {"b": {"c": v}}}."""
+    out: dict = value
+    for part in reversed(dotted.split(".")):
+        out = {part: out}
+    return out
+
+
+def read_grid(path: Path) -> tuple[Config, list[str], int, dict[str, list]]:
+    data = read_yaml(path)
+    section = data.pop("sweep", None)
+    if not isinstance(section, dict) or set(section) - {"methods", "seeds", "grid"}:
+        raise ConfigError("config key 'sweep': expected a mapping of methods, seeds and grid")
+    methods = section.get("methods", ["fuzzy-wavelet"])
+    for m in methods:
+        if m not in CONTROLLERS:
+            raise ConfigError(f"config key 'sweep.methods': unknown controller {m!r}; "
+                              f"choices: {', '.join(CONTROLLERS.names())}")
+    seeds = section.get("seeds", 1)
+    if isinstance(seeds, bool) or not isinstance(seeds, int) or seeds < 1:
+        raise ConfigError(f"config key 'sweep.seeds': expected a whole number >= 1, got {seeds!r}")
+    grid = section.get("grid")
+    if not isinstance(grid, dict) or not grid:
+        raise ConfigError("config key 'sweep.grid': expected a mapping of dotted keys to lists")
+    base = overlay(Config(), data)
+    for key, values in grid.items():
+        if not isinstance(values, list) or not values:
+            raise ConfigError(f"config key 'sweep.grid.{key}': expected a list of values")
+        for v in values:                    # every value checked before anything runs
+            overlay(base, nested(key, v))
+    return base, methods, seeds, grid
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = Parser(prog="python -m experiments.sweep", description=__doc__)
+    parser.add_argument("--grid", type=Path, required=True, help="YAML file with a sweep section")
+    parser.add_argument("--duration", type=float, help="simulated seconds per run")
+    parser.add_argument("--workers", type=int, default=None, help="local dask workers")
+    parser.add_argument("--scheduler", help="address of an existing dask scheduler")
+    parser.add_argument("--out", type=Path, help="output folder (default results/sweep)")
+
+    def body() -> int:
+        args = parser.parse_args(argv)
+        base, methods, seeds, grid = read_grid(args.grid)
+        if args.duration is not None:
+            if not 0 < args.duration <= 3600:
+                raise UsageError(f"--duration: expected seconds in (0, 3600], got {args.duration}")
+            base = overlay(base, {"sim": {"duration": args.duration}})
+        workers = args.workers or os.cpu_count() or 1
+        if workers < 1:
+            raise UsageError(f"--workers: expected a whole number >= 1, got {workers}")
+        return sweep(base, methods, seeds, grid, args.out or Path("results") / "sweep",
+                     workers, args.scheduler)
+
+    return main_guard(body)
+
+
+def sweep(base: Config, methods, seeds, grid, out: Path, workers: int, scheduler) -> int:
+    from hdsim.sim.batch import Job, run_jobs
+    from hdsim.sim.io import write_text
+
+    keys = list(grid)
+    points = list(itertools.product(*(grid[k] for k in keys)))
+    cases, jobs = [], []
+    for method, point, k in itertools.product(methods, points, range(seeds)):
+        config = base
+        for key, value in zip(keys, point, strict=True):
+            config = overlay(config, nested(key, value))
+        seed = base.sim.seed + k
+        config = overlay(config, {"sim": {"seed": seed}})
+        label = "_".join(f"{key.split('.')[-1]}={v}" for key, v in zip(keys, point, strict=True))
+        cases.append((method, point, seed))
+        jobs.append(Job(config, method, out / "runs" / method / label / f"seed{seed}"))
+    results = run_jobs(jobs, out / "cache", "sweep", workers, scheduler)
+    rows = []
+    for (method, point, seed), result in zip(cases, results, strict=True):
+        for m in result.metrics:
+            rows.append({"method": method, "seed": seed, "motor": m["motor"],
+                         **dict(zip(keys, point, strict=True)),
+                         **{name: m[name] for name in METRICS}, "diverged": m["diverged"]})
+    buf = io.StringIO()
+    writer = csv.DictWriter(buf, fieldnames=["method", "seed", "motor", *keys, *METRICS,
+                                             "diverged"], lineterminator="\n")
+    writer.writeheader()
+    writer.writerows(rows)
+    write_text(out / "sweep.csv", buf.getvalue())
+    made = plot(rows, methods, keys, grid, out / "figures")
+    print(f"{len(jobs)} runs, {len(rows)} rows; wrote {out / 'sweep.csv'} and {len(made)} figures")
+    return 0
+
+
+def _finite_mean(values) -> float:
+    finite = [v for v in values if v is not None and np.isfinite(v)]
+    return float(np.mean(finite)) if finite else float("nan")
+
+
+def plot(rows, methods, keys, grid, folder: Path) -> list[Path]:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from hdsim.sim.io import atomic_write
+
+    made = []
+    for metric, key in itertools.product(METRICS, keys):
+        fig, ax = plt.subplots(figsize=(6, 3.6))
+        for method in methods:
+            values = [_finite_mean([r[metric] for r in rows
+                                    if r["method"] == method and r[key] == v])
+                      for v in grid[key]]
+            ax.plot(grid[key], values, "o-", label=method)
+        ax.set_xlabel(key)
+        ax.set_ylabel(metric)
+        if metric == "pi_index":
+            ax.set_yscale("log")
+        ax.legend(fontsize=8)
+        fig.tight_layout()
+        path = folder / f"{metric}_vs_{key}.png"
+        atomic_write(path, lambda p, fig=fig: fig.savefig(p, format="png", dpi=100))
+        plt.close(fig)
+        made.append(path)
+    return made
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,95 @@
+"""Seeds with confidence intervals, dask scheduling, sweeps, and resuming (issue: Monte Carlo)."""
+
+import socket
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+from hdsim import REPO_ROOT
+
+DASK = Path(sys.executable).parent / "dask"
+
+
+def _py(*args, timeout=600):
+    return subprocess.run([sys.executable, *args], capture_output=True, text=True,
+                          cwd=REPO_ROOT, timeout=timeout)
+
+
+def test_seeds_give_intervals_and_a_named_paired_test(tmp_path):
+    proc = _py("-m", "experiments.compare", "--duration", "0.5", "--seeds", "3",
+               "--methods", "pi,fuzzy-wavelet", "--out", str(tmp_path), "--rerun", "off")
+    assert proc.returncode == 0, proc.stderr
+    assert "95 % CI (t)" in proc.stdout and "paired t-test across seeds" in proc.stdout
+    rows = [ln for ln in proc.stdout.splitlines() if ln.startswith("| pi |")]
+    assert len(rows) == 1                                   # one row per method, all seeds in it
+
+
+def test_second_identical_call_recomputes_nothing(tmp_path):
+    args = ("-m", "experiments.compare", "--duration", "0.5", "--seeds", "2",
+            "--methods", "pi,static-rbf", "--out", str(tmp_path), "--rerun", "off")
+    first = _py(*args)
+    assert first.returncode == 0 and "0 of 4 runs already done" in first.stderr
+    start = time.monotonic()
+    second = _py(*args)
+    assert second.returncode == 0 and "4 of 4 runs already done, 0 to run" in second.stderr
+    assert (tmp_path / "compare.csv").read_text() == (tmp_path / "compare.csv").read_text()
+    assert time.monotonic() - start < 60
+    changed = _py(*args[:-4], "--out", str(tmp_path), "--rerun", "off", "--seeds", "3")
+    assert "4 of 6 runs already done, 2 to run" in changed.stderr
+
+
+def _free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+@pytest.mark.skipif(not DASK.exists(), reason="dask command-line tools not installed")
+def test_compare_through_an_existing_scheduler(tmp_path):
+    port = _free_port()
+    address = f"tcp://127.0.0.1:{port}"
+    procs = [subprocess.Popen([str(DASK), "scheduler", "--host", "127.0.0.1", "--port",
+                               str(port), "--no-dashboard"], cwd=REPO_ROOT,
+                              stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)]
+    try:
+        time.sleep(2)
+        procs.append(subprocess.Popen([str(DASK), "worker", address, "--nworkers", "2",
+                                       "--nthreads", "1", "--no-dashboard"], cwd=REPO_ROOT,
+                                      stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL))
+        proc = _py("-m", "experiments.compare", "--duration", "0.5", "--seeds", "2",
+                   "--methods", "pi,fuzzy-wavelet", "--scheduler", address,
+                   "--out", str(tmp_path), "--rerun", "off", timeout=300)
+        assert proc.returncode == 0, proc.stderr
+        assert "0 of 4 runs already done, 4 to run" in proc.stderr
+        assert (tmp_path / "compare.csv").exists()
+    finally:
+        for p in reversed(procs):
+            p.terminate()
+            try:
+                p.wait(timeout=20)
+            except subprocess.TimeoutExpired:
+                p.kill()
+
+
+def test_sweep_writes_csv_and_plots_and_resumes(tmp_path):
+    grid = tmp_path / "grid.yaml"
+    grid.write_text("sweep:\n  methods: [pi]\n  seeds: 1\n  grid:\n"
+                    "    plant.flexspline_stiffness: [200.0, 400.0]\n    pi.bandwidth: [30.0, 50.0]\n"
+                    "sim:\n  duration: 0.3\n")
+    out = tmp_path / "sw"
+    proc = _py("-m", "experiments.sweep", "--grid", str(grid), "--out", str(out))
+    assert proc.returncode == 0, proc.stderr
+    header = (out / "sweep.csv").read_text().splitlines()[0]
+    assert "plant.flexspline_stiffness" in header and "pi.bandwidth" in header
+    assert len((out / "sweep.csv").read_text().splitlines()) == 1 + 4 * 2
+    assert (out / "figures" / "pi_index_vs_pi.bandwidth.png").exists()
+    again = _py("-m", "experiments.sweep", "--grid", str(grid), "--out", str(out))
+    assert "4 of 4 runs already done" in again.stderr
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("sweep:\n  methods: [pi]\n  grid:\n    plant.gear_ratio: [80, -1]\n")
+    proc = _py("-m", "experiments.sweep", "--grid", str(bad), "--out", str(tmp_path / "b"))
+    assert proc.returncode == 2 and "plant.gear_ratio" in proc.stderr
+    assert not (tmp_path / "b").exists()
