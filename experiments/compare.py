@@ -22,10 +22,19 @@ import yaml
 from scipy import stats
 
 import hdsim.catalog  # noqa: F401  (registers the controllers)
-from hdsim.cli import Parser, UsageError, add_common, check_common, main_guard
+from hdsim.cli import (
+    Parser,
+    UsageError,
+    add_common,
+    check_common,
+    experiment_section,
+    main_guard,
+    section_methods,
+    section_seeds,
+)
 from hdsim.config import Config, read_yaml
 from hdsim.controllers.base import CONTROLLERS
-from hdsim.params import ConfigError, overlay
+from hdsim.params import overlay
 
 DEFAULT_CONFIG = Path(__file__).parent / "configs" / "compare.yaml"
 # Section 6.5 of the thesis: PI index (eq 52, counts²) and average nodes of the last 20 s.
@@ -43,22 +52,9 @@ CSV_COLUMNS = ("method", "seed", "motor", "pi_index", "avg_nodes_last20s", "max_
 
 def read_compare_config(path: Path) -> tuple[Config, list[str], int]:
     data = read_yaml(path)
-    section = data.pop("compare", {}) or {}
-    if not isinstance(section, dict):
-        raise ConfigError("config key 'compare': expected a mapping")
-    unknown = set(section) - {"methods", "seeds"}
-    if unknown:
-        raise ConfigError(f"config key 'compare.{sorted(unknown)[0]}': unknown; choices: methods, seeds")
-    methods = section.get("methods", list(THESIS))
-    if not isinstance(methods, list) or not all(isinstance(m, str) for m in methods) or not methods:
-        raise ConfigError("config key 'compare.methods': expected a list of controller names")
-    for m in methods:
-        if m not in CONTROLLERS:
-            raise ConfigError(f"config key 'compare.methods': unknown controller {m!r}; "
-                              f"choices: {', '.join(CONTROLLERS.names())}")
-    seeds = section.get("seeds", 1)
-    if isinstance(seeds, bool) or not isinstance(seeds, int) or seeds < 1:
-        raise ConfigError(f"config key 'compare.seeds': expected a whole number >= 1, got {seeds!r}")
+    section = experiment_section(data, "compare", {"methods", "seeds"})
+    methods = section_methods(section, "compare", list(THESIS))
+    seeds = section_seeds(section, "compare")
     return overlay(Config(), data), methods, seeds
 
 

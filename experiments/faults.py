@@ -18,7 +18,14 @@ import sys
 from pathlib import Path
 
 import hdsim.catalog  # noqa: F401  (registers the controllers)
-from hdsim.cli import Parser, UsageError, check_common, main_guard
+from hdsim.cli import (
+    Parser,
+    UsageError,
+    check_common,
+    experiment_section,
+    main_guard,
+    section_methods,
+)
 from hdsim.config import Config, read_yaml
 from hdsim.controllers.base import CONTROLLERS
 from hdsim.params import ConfigError, overlay
@@ -39,14 +46,8 @@ def fault_name(f: FaultParams) -> str:
 
 def read_config(path: Path) -> tuple[Config, list[str], list[FaultParams]]:
     data = read_yaml(path)
-    section = data.pop("experiment", {}) or {}
-    if not isinstance(section, dict) or set(section) - {"methods", "faults"}:
-        raise ConfigError("config key 'experiment': expected a mapping of methods and faults")
-    methods = section.get("methods", ["fuzzy-wavelet", "pi"])
-    for m in methods:
-        if m not in CONTROLLERS:
-            raise ConfigError(f"config key 'experiment.methods': unknown controller {m!r}; "
-                              f"choices: {', '.join(CONTROLLERS.names())}")
+    section = experiment_section(data, "experiment", {"methods", "faults"})
+    methods = section_methods(section, "experiment", ["fuzzy-wavelet", "pi"])
     specs = section.get("faults", [{"kind": "none"}])
     if not isinstance(specs, list) or not specs:
         raise ConfigError("config key 'experiment.faults': expected a list of faults")

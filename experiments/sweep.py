@@ -21,9 +21,15 @@ from pathlib import Path
 import numpy as np
 
 import hdsim.catalog  # noqa: F401  (registers the controllers)
-from hdsim.cli import Parser, UsageError, main_guard
+from hdsim.cli import (
+    Parser,
+    UsageError,
+    experiment_section,
+    main_guard,
+    section_methods,
+    section_seeds,
+)
 from hdsim.config import Config, read_yaml
-from hdsim.controllers.base import CONTROLLERS
 from hdsim.params import ConfigError, overlay
 
 METRICS = ("pi_index", "avg_nodes_last20s", "max_abs_e_counts", "sliding_fraction")
@@ -39,17 +45,9 @@ def nested(dotted: str, value) -> dict:
 
 def read_grid(path: Path) -> tuple[Config, list[str], int, dict[str, list]]:
     data = read_yaml(path)
-    section = data.pop("sweep", None)
-    if not isinstance(section, dict) or set(section) - {"methods", "seeds", "grid"}:
-        raise ConfigError("config key 'sweep': expected a mapping of methods, seeds and grid")
-    methods = section.get("methods", ["fuzzy-wavelet"])
-    for m in methods:
-        if m not in CONTROLLERS:
-            raise ConfigError(f"config key 'sweep.methods': unknown controller {m!r}; "
-                              f"choices: {', '.join(CONTROLLERS.names())}")
-    seeds = section.get("seeds", 1)
-    if isinstance(seeds, bool) or not isinstance(seeds, int) or seeds < 1:
-        raise ConfigError(f"config key 'sweep.seeds': expected a whole number >= 1, got {seeds!r}")
+    section = experiment_section(data, "sweep", {"methods", "seeds", "grid"})
+    methods = section_methods(section, "sweep", ["fuzzy-wavelet"])
+    seeds = section_seeds(section, "sweep")
     grid = section.get("grid")
     if not isinstance(grid, dict) or not grid:
         raise ConfigError("config key 'sweep.grid': expected a mapping of dotted keys to lists")

@@ -19,7 +19,10 @@ def test_every_yaml_in_the_repo_loads(path):
     if path.parent.name == "configs" and path.parent.parent.name == "experiments":
         from experiments.compare import read_compare_config
         from experiments.faults import read_config
-        {"compare.yaml": read_compare_config, "faults.yaml": read_config}[path.name](path)
+        from experiments.sweep import read_grid
+        readers = {"compare.yaml": read_compare_config, "faults.yaml": read_config,
+                   "sweep.yaml": read_grid}
+        readers[path.name](path)
     else:
         load_config(path)
 

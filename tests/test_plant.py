@@ -277,3 +277,15 @@ def test_lugre_slides_on_the_profile_and_holds_below_breakaway():
             assert moved < 5 * 2 * math.pi / 1440 and abs(hold.v_motor[0]) < 1e-2
         else:
             assert moved > 1.0
+
+
+def test_five_bar_geometry_closes_the_loop_like_mujoco():
+    """The closed-form tip of the reference path equals MuJoCo's tip to 1 µm."""
+    from hdsim.plant.model import FiveBarGeometry
+    p = make_plant()
+    geometry = FiveBarGeometry(p.model, p.ids)
+    for _ in range(400):
+        p.step(np.array([2.0, -1.0]))
+    mujoco.mj_forward(p.model, p.data)
+    assert np.allclose(geometry.tip(p.q_link.copy()), p.data.site_xpos[p.ids.tip_site], atol=1e-6)
+    assert abs(p.q_link[0]) > 0.05

@@ -9,6 +9,7 @@ import sys
 from collections.abc import Callable
 from pathlib import Path
 
+from hdsim.controllers.base import CONTROLLERS
 from hdsim.params import ConfigError
 from hdsim.registry import UnknownNameError
 from hdsim.viz.recording import parse_mode
@@ -42,6 +43,36 @@ def check_common(args) -> tuple[str, str | None]:
         return parse_mode(args.rerun)
     except ValueError as exc:
         raise UsageError(str(exc)) from None
+
+
+def experiment_section(data: dict, name: str, allowed: set[str]) -> dict:
+    """Pop an experiment's own section (``compare:``, ``sweep:`` …) off a config mapping."""
+    section = data.pop(name, {}) or {}
+    if not isinstance(section, dict):
+        raise ConfigError(f"config key '{name}': expected a mapping")
+    unknown = sorted(set(section) - allowed)
+    if unknown:
+        raise ConfigError(f"config key '{name}.{unknown[0]}': unknown; "
+                          f"choices: {', '.join(sorted(allowed))}")
+    return section
+
+
+def section_methods(section: dict, name: str, default: list[str]) -> list[str]:
+    methods = section.get("methods", default)
+    if not isinstance(methods, list) or not methods or not all(isinstance(m, str) for m in methods):
+        raise ConfigError(f"config key '{name}.methods': expected a list of controller names")
+    for m in methods:
+        if m not in CONTROLLERS:
+            raise ConfigError(f"config key '{name}.methods': unknown controller {m!r}; "
+                              f"choices: {', '.join(CONTROLLERS.names())}")
+    return methods
+
+
+def section_seeds(section: dict, name: str) -> int:
+    seeds = section.get("seeds", 1)
+    if isinstance(seeds, bool) or not isinstance(seeds, int) or seeds < 1:
+        raise ConfigError(f"config key '{name}.seeds': expected a whole number >= 1, got {seeds!r}")
+    return seeds
 
 
 def _terminate(signum, frame):

@@ -19,6 +19,7 @@ from hdsim.config import Config
 from hdsim.controllers.reference import ReferenceModel
 from hdsim.plant import Encoder, Plant
 from hdsim.plant.faults import Faults
+from hdsim.plant.model import FiveBarGeometry
 
 SERIES = ("e_counts", "u_V", "u_k_V", "u_a_V", "u_sl_V", "m", "n_nodes", "x_counts",
           "x_m_counts", "q_m_rad", "v_est_rad_s", "v_true_rad_s", "resistance_ohm")
@@ -40,6 +41,7 @@ class Run:
     snapshots: list[dict] = field(default_factory=list)  # t_s, active (2, n), weights, c0
     arm_t_s: np.ndarray | None = None            # times of arm_xyz_m
     arm_xyz_m: np.ndarray | None = None          # (frames, 5, 3): base, elbow, tip, elbow, base
+    reference_tip_m: np.ndarray | None = None    # (frames, 3): the tip where the reference puts it
     node_position_deg: np.ndarray | None = None  # per node of the networks, or None
     node_level: np.ndarray | None = None
     diverged: str | None = None                  # why the run stopped early, or None
@@ -135,6 +137,9 @@ def simulate(config: Config, controller: str, *,
               tip_xy_m=tip[:done], events=[n.events if n else [] for n in networks],
               snapshots=snapshots, diverged=diverged, arm_t_s=np.array(arm_t),
               arm_xyz_m=np.array(arm_xyz).reshape(-1, len(ARM_BODIES), 3))
+    frames = (np.array(arm_t) / sim.ctrl_dt).round().astype(int) - 1
+    reference_link = series["x_m_counts"][frames] / (cpr * p.gear_ratio)     # q_l = q_m/N
+    run.reference_tip_m = FiveBarGeometry(plant.model, plant.ids).tip(reference_link)
     if has_net:
         basis = networks[0].basis
         run.node_position_deg = basis.position_deg

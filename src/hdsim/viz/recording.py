@@ -159,3 +159,7 @@ def _log_arm(rec, run: Run, method: str) -> None:
                      rr.Points3D.columns(positions=frames.reshape(-1, 3)).partition(lengths))
     tip = frames[:, 2, :]
     rec.log(f"/{method}/arm/tip_path", rr.LineStrips3D([tip], colors=[(80, 160, 255)]), static=True)
+    if run.reference_tip_m is not None:
+        rec.log(f"/{method}/arm/reference_path", rr.LineStrips3D([run.reference_tip_m],
+                                                                 colors=[(120, 220, 120)]),
+                static=True)
