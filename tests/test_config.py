@@ -10,8 +10,10 @@ from hdsim import REPO_ROOT
 from hdsim.config import Config, load_config
 from hdsim.params import ConfigError, overlay
 
-YAML_FILES = sorted(p for p in REPO_ROOT.rglob("*.yaml")
-                    if not any(part in {"results", ".git", "build"} for part in p.parts))
+YAML_FILES = sorted(  # the project's own: not results, builds or hidden folders (.venv, .git)
+    p for p in REPO_ROOT.rglob("*.yaml")
+    if not any(part.startswith(".") or part in {"results", "build"}
+               for part in p.relative_to(REPO_ROOT).parts))
 
 
 @pytest.mark.parametrize("path", YAML_FILES, ids=lambda p: str(p.relative_to(REPO_ROOT)))

@@ -160,11 +160,12 @@ class Mamdani:
                     self.universe, self.output_mf, out)
         return out.reshape(shape)
 
-    def crisp(self, elapsed: float, row_x: float, col_x: float, t_ab, row_abc, col_ab) -> float:
-        """Fuzzify crisp inputs with the membership functions of this module and infer."""
-        return float(_infer_crisp(self.table, elapsed, row_x, col_x, np.asarray(t_ab, float),
-                                  np.asarray(row_abc, float), np.asarray(col_ab, float),
-                                  self.universe, self.output_mf))
+    def crisp(self, elapsed: float, row_x: float, col_x: float, t_ab: np.ndarray,
+              row_abc: np.ndarray, col_ab: np.ndarray) -> float:
+        """Fuzzify crisp inputs with the membership functions of this module and infer
+        (the parameters as float arrays)."""
+        return _infer_crisp(self.table, elapsed, row_x, col_x, t_ab, row_abc, col_ab,
+                            self.universe, self.output_mf)
 
 
 @njit(cache=True)

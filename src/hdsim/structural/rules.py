@@ -83,6 +83,8 @@ class FuzzyRule(StructuralRule):
         self.dt = dt
         self.fa1 = Mamdani(TABLE_1)
         self.fa2 = Mamdani(TABLE_4)
+        self._fa1_sets = tuple(np.asarray(v, float) for v in (params.t_small, params.alpha,
+                                                               params.beta))
 
     def reset(self, network: Network, rng) -> None:
         n = network.n
@@ -115,8 +117,7 @@ class FuzzyRule(StructuralRule):
         return e_counts, delta - self.delta_star, elapsed
 
     def fa1_output(self, alpha: float, beta: float, elapsed: float) -> float:
-        p = self.params
-        return self.fa1.crisp(elapsed, alpha, beta, p.t_small, p.alpha, p.beta)
+        return self.fa1.crisp(elapsed, alpha, beta, *self._fa1_sets)
 
     def step(self, t: float, e_counts: float, network: Network) -> None:
         p, dt = self.params, self.dt
