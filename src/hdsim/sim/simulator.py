@@ -24,6 +24,7 @@ from hdsim.plant.model import FiveBarGeometry
 SERIES = ("e_counts", "u_V", "u_k_V", "u_a_V", "u_sl_V", "m", "n_nodes", "x_counts",
           "x_m_counts", "q_m_rad", "v_est_rad_s", "v_true_rad_s", "resistance_ohm")
 SNAPSHOT_PERIOD_S = 0.1
+ESTIMATE_PERIOD_S = 1.0
 ARM_PERIOD_S = 0.05
 ARM_BODIES = ("link_1", "distal_1", "end_effector", "distal_2", "link_2")  # the arm's polyline
 
@@ -46,6 +47,8 @@ class Run:
     node_level: np.ndarray | None = None
     diverged: str | None = None                  # why the run stopped early, or None
     final_estimates: list[dict] = field(default_factory=list)  # per motor: f̂_p on a grid
+    estimate_t_s: np.ndarray | None = None       # times of estimate_V, every second
+    estimate_V: np.ndarray | None = None         # (frames, 2, grid): f̂_p over time, V
 
     @property
     def duration(self) -> float:
@@ -147,6 +150,12 @@ def simulate(config: Config, controller: str, *,
         grid = _estimate_grid()
         run.final_estimates = [{"q_rad": grid, "f_hat_V": n.estimate(grid),
                                 "f_true_V": plant.friction.profile(grid)} for n in networks]
+        psi = basis.evaluate(grid)                                   # (grid, nodes)
+        every = max(1, int(round(ESTIMATE_PERIOD_S / SNAPSHOT_PERIOD_S)))
+        kept = snapshots[::every]
+        run.estimate_t_s = np.array([sn["t_s"] for sn in kept])
+        run.estimate_V = np.array([[sn["c0"][j] + psi @ (sn["weights"][j] * sn["active"][j])
+                                    for j in range(2)] for sn in kept])  # eq (9) on the grid
     return run
 
 

@@ -144,8 +144,12 @@ def _log_friction(rec, run: Run, j: int, base: str) -> None:
     scale = 100.0  # draw volts ×100 so that 0–360° and the curve share one view
     rec.log(f"{base}/friction/true", rr.LineStrips2D([np.stack([deg, -scale * est["f_true_V"]], -1)],
                                                        colors=[(200, 200, 200)]), static=True)
-    rec.log(f"{base}/friction/learned", rr.LineStrips2D([np.stack([deg, -scale * est["f_hat_V"]], -1)],
-                                                          colors=[(255, 140, 0)]), static=True)
+    if run.estimate_V is None or len(run.estimate_V) == 0:
+        return
+    strips = [np.stack([deg, -scale * f], -1) for f in run.estimate_V[:, j]]  # f̂_p every second
+    rec.send_columns(f"{base}/friction/learned", [rr.TimeColumn("sim_time", duration=run.estimate_t_s)],
+                     [*rr.LineStrips2D.columns(strips=strips).partition(np.ones(len(strips), int)),
+                      *rr.LineStrips2D.columns(colors=[(255, 140, 0)] * len(strips))])
 
 
 def _log_arm(rec, run: Run, method: str) -> None:
