@@ -8,7 +8,6 @@ warning stops the run at once; the run keeps what it had and says why.
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import mujoco
@@ -37,7 +36,6 @@ class Run:
     t_s: np.ndarray                              # (steps,)
     series: dict[str, np.ndarray]                # name → (steps, 2)
     loop_gap_m: np.ndarray                       # (steps,)
-    tip_xy_m: np.ndarray                         # (steps, 2)
     events: list[list[tuple]]                    # per motor: network events
     snapshots: list[dict] = field(default_factory=list)  # t_s, active (2, n), weights, c0
     arm_t_s: np.ndarray | None = None            # times of arm_xyz_m
@@ -59,8 +57,7 @@ def _estimate_grid(points: int = 360) -> np.ndarray:
     return np.linspace(0.0, 2.0 * math.pi, points, endpoint=False)
 
 
-def simulate(config: Config, controller: str, *,
-             progress: Callable[[int, int], None] | None = None) -> Run:
+def simulate(config: Config, controller: str) -> Run:
     """Run ``controller`` on both motors for config.sim.duration seconds."""
     sim, p = config.sim, config.plant
     rng = np.random.default_rng(sim.seed)
@@ -83,7 +80,6 @@ def simulate(config: Config, controller: str, *,
     series = {name: np.zeros((steps, 2)) for name in SERIES}
     t_s = np.arange(steps) * sim.ctrl_dt
     gap = np.zeros(steps)
-    tip = np.zeros((steps, 2))
     snapshots: list[dict] = []
     snap_every = max(1, int(round(SNAPSHOT_PERIOD_S / sim.ctrl_dt)))
     networks = [c.network for c in ctrls]
@@ -91,7 +87,6 @@ def simulate(config: Config, controller: str, *,
     u = np.zeros(2)
     diverged = None
     done = steps
-    tip_id = plant.ids.tip_site
     arm_ids = [plant.model.body(b).id for b in ARM_BODIES]
     arm_every = max(1, int(round(ARM_PERIOD_S / sim.ctrl_dt)))
     arm_t, arm_xyz = [], []
@@ -121,7 +116,6 @@ def simulate(config: Config, controller: str, *,
         faults.change_plant(t, plant)
         plant.step(faults.actuate(t, u))
         gap[k] = plant.loop_gap()
-        tip[k] = plant.data.site_xpos[tip_id, :2]
         if k % arm_every == 0:
             arm_t.append(t + sim.ctrl_dt)
             arm_xyz.append(plant.data.xpos[arm_ids].copy())
@@ -130,14 +124,10 @@ def simulate(config: Config, controller: str, *,
             diverged = f"t = {t + sim.ctrl_dt:.3f} s: {reason}"
             done = k if reason.startswith("non-finite") else k + 1  # keep finite samples only
             break
-        if progress is not None and (k + 1) % 1000 == 0:
-            progress(k + 1, steps)
-    if progress is not None:
-        progress(steps, steps)
 
     run = Run(controller=controller, seed=sim.seed, config=config, t_s=t_s[:done],
               series={n: a[:done] for n, a in series.items()}, loop_gap_m=gap[:done],
-              tip_xy_m=tip[:done], events=[n.events if n else [] for n in networks],
+              events=[n.events if n else [] for n in networks],
               snapshots=snapshots, diverged=diverged, arm_t_s=np.array(arm_t),
               arm_xyz_m=np.array(arm_xyz).reshape(-1, len(ARM_BODIES), 3))
     frames = (np.array(arm_t) / sim.ctrl_dt).round().astype(int) - 1
