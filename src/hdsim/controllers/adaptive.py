@@ -28,11 +28,10 @@ class AdaptiveParams:
     u_limit: float = positive(10.0)     # V, the DAC range: commands beyond it are clipped
 
 
-def projection(x: np.ndarray | float, y: np.ndarray | float, z: np.ndarray | float):
-    """℘(x, y, z) of eq (31): x unless y is at its bound ±z and x pushes it outward."""
-    x, y, z = np.asarray(x, float), np.asarray(y, float), np.asarray(z, float)
-    keep = (np.abs(y) < z) | ((y >= z) & (x < 0)) | ((y <= -z) & (x > 0))
-    return np.where(keep, x, 0.0)
+def projection(x: float, y: float, z: float) -> float:
+    """℘(x, y, z) of eq (31): x unless y is at its bound ±z and x pushes it outward.
+    (The node weights use the same rule inside the compiled ``Network.adapt``.)"""
+    return x if abs(y) < z or (y >= z and x < 0) or (y <= -z and x > 0) else 0.0
 
 
 class AdaptiveController(Controller):
@@ -88,14 +87,13 @@ class AdaptiveController(Controller):
         # estimate that goes out is one sample fresher (Euler step of eq 30)
         if self.m and sgn:                            # adapt inside A_d only
             g = -sgn * s                              # eq (30): −sgn(ẋ)·s
-            c0, bar = net.c0, net.c0_bound
-            if abs(c0) < bar or (c0 >= bar and g < 0) or (c0 <= -bar and g > 0):  # ℘, eq (31)
-                c0 += dt * p.gamma_0 * g
+            bar = net.c0_bound
+            c0 = net.c0 + dt * p.gamma_0 * projection(g, net.c0, bar)   # eqs (30), (31)
             net.c0 = min(max(c0, -bar), bar)
             net.adapt(psi, g, dt * p.gamma_i)         # eqs (30), (31), entered nodes only
         if self.m and p.adapt_J_c:
-            self.J_hat += dt * p.gamma_J * float(projection(-x_r * s, self.J_hat, self.J_bar))
-            self.c_hat += dt * p.gamma_c * float(projection(-v * s, self.c_hat, self.c_bar))
+            self.J_hat += dt * p.gamma_J * projection(-x_r * s, self.J_hat, self.J_bar)
+            self.c_hat += dt * p.gamma_c * projection(-v * s, self.c_hat, self.c_bar)
         f_hat = net.value(psi)                        # eq (9)
         self.u_k = -p.k * s                           # eq (25)
         self.u_a = self.J_hat * x_r + self.c_hat * v + sgn * f_hat   # eq (28), F̂_p = −sgn f̂_p

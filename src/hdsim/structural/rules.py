@@ -85,6 +85,9 @@ class FuzzyRule(StructuralRule):
         self.fa2 = Mamdani(TABLE_4)
         self._fa1_sets = tuple(np.asarray(v, float) for v in (params.t_small, params.alpha,
                                                                params.beta))
+        self._fa2_sets = tuple(np.asarray(v, float) for v in (params.t_small, params.omega,
+                                                               params.nu))
+        self._filter_gain = 1.0 - math.exp(-dt / params.weight_filter_tau)  # C_i*, per sample
 
     def reset(self, network: Network, rng) -> None:
         n = network.n
@@ -97,9 +100,8 @@ class FuzzyRule(StructuralRule):
         self.c_star = np.zeros(n)            # C_i*
         self.omega_integral = np.zeros(n)    # ∫_{t_i^α}^t |C_i − C_i*| dt
         self._flips = np.zeros(n, np.int64)
-        self._fa2_args = (np.asarray(self.params.t_small, float),
-                          np.asarray(self.params.omega, float), np.asarray(self.params.nu, float),
-                          self.fa2.table, self.fa2.universe, self.fa2.output_mf, self._flips)
+        self._fa2_args = (*self._fa2_sets, self.fa2.table, self.fa2.universe,
+                          self.fa2.output_mf, self._flips)
 
     # -- FA1 ------------------------------------------------------------------------------
     def fa1_inputs(self, t: float, e_counts: float) -> tuple[float, float, float]:
@@ -141,9 +143,8 @@ class FuzzyRule(StructuralRule):
 
         if not p.fa2:
             return
-        gain = 1.0 - math.exp(-dt / p.weight_filter_tau)
         count = fa2_flips(t, dt, network.weights, network.candidate, network.active, self.c_star,
-                          self.omega_integral, self.t_node, gain, p.weight_threshold,
+                          self.omega_integral, self.t_node, self._filter_gain, p.weight_threshold,
                           *self._fa2_args)
         for i in self._flips[:count]:
             on = not network.active[i]
