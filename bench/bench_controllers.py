@@ -1,5 +1,6 @@
 """µs per control sample of each adaptive controller (network, adaptation and structural
-rule together) at 10, 50, 200 and 1000 active nodes. Medians of repeated timings.
+rule together) at 10, 50, 200 and 1000 active nodes, called from compiled code as the
+simulator's loop calls it. Medians of repeated timings.
 
     python bench/bench_controllers.py [--repeats 7] [--samples 2000]
 """
@@ -12,9 +13,11 @@ import statistics
 import time
 
 import numpy as np
+from numba import njit
 
 from hdsim.controllers.adaptive import AdaptiveController, AdaptiveParams
 from hdsim.controllers.bases import NetworkParams, make_basis
+from hdsim.controllers.kernel import controller_step
 from hdsim.controllers.network import Network
 from hdsim.structural import STRUCTURAL, FuzzyParams, SannerParams, StaticParams
 
@@ -40,16 +43,24 @@ def build(kind: str, rule: str, nodes: int) -> AdaptiveController:
     ctrl.reset(np.random.default_rng(0))
     if rule == "fuzzy":  # the nodes have entered: FA2 looks at all of them every sample
         for i in range(min(nodes, net.n)):
-            net.enter(i, 0.0, "bench")
+            net.enter(i, 0.0, "FA1 add")
         ctrl.structural.next_node = net.n
     return ctrl
 
 
+@njit(cache=True)
+def _drive(c, x, v: float) -> None:
+    """The controller on a shaft turning at v rad/s, 0.002 rad behind the reference."""
+    for k in range(x.shape[0]):
+        controller_step(c, k * DT, x[k], v, x[k] - 0.002, v, 0.0)
+        c.net.n_events[0] = 0          # the simulator's loop empties the buffer likewise
+
+
 def time_controller(ctrl: AdaptiveController, samples: int) -> float:
     x = np.cumsum(np.full(samples, 8.7 * DT))
+    _drive(ctrl.arrays, x[:1], 8.7)    # compiled (or loaded from numba's cache) first
     start = time.perf_counter()
-    for k in range(samples):
-        ctrl(k * DT, float(x[k]), 8.7, (float(x[k]) - 0.002, 8.7, 0.0))
+    _drive(ctrl.arrays, x, 8.7)
     return (time.perf_counter() - start) / samples * 1e6
 
 

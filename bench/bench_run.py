@@ -62,7 +62,7 @@ def main() -> None:
         bare = statistics.median(r["bare_s"] for r in results)
         peak = max(r["peak_mb"] for r in results)
         print(f"| {method} | {wall:.1f} | {args.duration / wall:.1f}× | {bare:.2f} | "
-              f"{wall / bare:.0f}× | {peak:.0f} |")
+              f"{wall / bare:.1f}× | {peak:.0f} |")
 
 
 if __name__ == "__main__":

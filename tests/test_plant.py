@@ -12,6 +12,7 @@ from hdsim.controllers.openloop import OpenLoopParams
 from hdsim.friction import FrictionParams, make_profile
 from hdsim.friction.profiles import PROFILES, ProfileParams
 from hdsim.plant import Encoder, Plant, PlantParams, SimParams
+from hdsim.plant.plant import write_electrics
 from hdsim.sim.simulator import simulate
 
 NO_FRICTION = FrictionParams(profile=ProfileParams(name="smooth", mean=0.0))
@@ -60,15 +61,15 @@ def test_motor_electrics_are_eq_2():
     d, ids, par = p.data, p.ids, p.params
     d.qvel[ids.rotor_dof[0]] = 5.0
     u = np.array([2.0, 0.0])
-    p.v_applied = p.amplifier(p.dac(u))
-    p._write_electrics()
-    d.ctrl[ids.actuator] = p.v_applied
+    p.arrays.v_applied[:] = p.amplifier(p.dac(u))
+    write_electrics(p.arrays)
+    d.ctrl[ids.actuator] = p.arrays.v_applied
     mujoco.mj_forward(p.model, d)
     R, N = par.resistance, par.gear_ratio
     stretch_rate = 5.0 / N                            # L̇ of the flexspline tendon
     tau_s = par.flexspline_stiffness * 0.0 + par.flexspline_damping * stretch_rate
     torque = (-(par.viscous_friction + par.torque_constant * par.back_emf_constant / R) * 5.0
-              + par.torque_constant / R * p.v_applied[0] - tau_s / N)     # eq (2)
+              + par.torque_constant / R * p.arrays.v_applied[0] - tau_s / N)     # eq (2)
     assert d.qacc[ids.rotor_dof[0]] == pytest.approx(torque / par.rotor_inertia, rel=1e-9)
 
 

@@ -116,7 +116,7 @@ def _drive_fa2(weights_of_t, seconds, node=0, params=P):
     net = _network()
     rule = FuzzyRule(params, DT)
     rule.reset(net, np.random.default_rng(0))
-    net.enter(node, 0.0, "test")
+    net.enter(node, 0.0, "FA1 add")
     net.weights[node] = rule.c_star[node] = weights_of_t(0.0)  # a node with a settled weight
     rule.next_node = net.n  # FA1 has nothing left to add
     history = []

@@ -5,10 +5,18 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from numba import njit
 
-from hdsim.controllers.base import Controller
-from hdsim.controllers.network import Network
+from hdsim.controllers import network as nw
+from hdsim.controllers.base import ADAPTIVE, U_A, U_K, U_SL, Controller, ControllerArrays, M
+from hdsim.controllers.network import Network, projection
 from hdsim.params import bounded, positive
+from hdsim.structural.rules import rule_step
+
+# ControllerArrays.par of the adaptive controller
+(LAM, K, GAMMA_0, GAMMA_I, K_SL, E_AD, U_LIMIT, ADAPT_J_C, GAMMA_J, GAMMA_C, DT,
+ COUNTS_PER_RAD, J_BAR, C_BAR, POINTS) = range(15)
+J_HAT, C_HAT, S = 4, 5, 6   # ControllerArrays.state after the parts of u: Ĵ_p, ĉ_p, s
 
 
 @dataclass(frozen=True)
@@ -28,10 +36,7 @@ class AdaptiveParams:
     u_limit: float = positive(10.0)     # V, the DAC range: commands beyond it are clipped
 
 
-def projection(x: float, y: float, z: float) -> float:
-    """℘(x, y, z) of eq (31): x unless y is at its bound ±z and x pushes it outward.
-    (The node weights use the same rule inside the compiled ``Network.adapt``.)"""
-    return x if abs(y) < z or (y >= z and x < 0) or (y <= -z and x > 0) else 0.0
+__all__ = ["AdaptiveController", "AdaptiveParams", "adaptive_step", "projection"]
 
 
 class AdaptiveController(Controller):
@@ -43,22 +48,36 @@ class AdaptiveController(Controller):
 
     def __init__(self, params: AdaptiveParams, network: Network, structural, dt: float,
                  counts_per_rad: float):
-        super().__init__()
         self.params = params
         self.network = network
         self.structural = structural
-        self.dt = dt
         self.counts_per_rad = counts_per_rad
-        self.e_ad = params.working_range_counts / counts_per_rad   # rad
+        p = params
+        self._par = np.array([
+            p.lam, p.k, p.gamma_0, p.gamma_i, p.k_sl,
+            p.working_range_counts / counts_per_rad,            # A_d in rad
+            p.u_limit, float(p.adapt_J_c), p.gamma_J, p.gamma_c, dt, counts_per_rad,
+            p.J_c_bound_ratio * p.J_hat, p.J_c_bound_ratio * p.c_hat, network.points])
 
     def reset(self, rng) -> None:
-        super().reset(rng)
-        p = self.params
-        self.J_hat, self.c_hat = p.J_hat, p.c_hat
-        self.J_bar, self.c_bar = p.J_c_bound_ratio * p.J_hat, p.J_c_bound_ratio * p.c_hat
         self.network.reset()
         self.structural.reset(self.network, rng)
-        self.s = 0.0
+        self.arrays = ControllerArrays(ADAPTIVE, self._par, np.zeros(S + 1), np.zeros(0),
+                                       self.network.arrays, self.structural.arrays)
+        super().reset(rng)
+        self.arrays.state[J_HAT], self.arrays.state[C_HAT] = self.params.J_hat, self.params.c_hat
+
+    @property
+    def J_hat(self) -> float:
+        return float(self.arrays.state[J_HAT])
+
+    @property
+    def c_hat(self) -> float:
+        return float(self.arrays.state[C_HAT])
+
+    @property
+    def s(self) -> float:
+        return float(self.arrays.state[S])
 
     def lyapunov(self, J_p: float, c_p: float, c0: float, weights: np.ndarray) -> float:
         """V of eq (40) for the true J_p, c_p and the network's true weights."""
@@ -73,31 +92,41 @@ class AdaptiveController(Controller):
         return v
 
     def __call__(self, t: float, x: float, v: float, ref: tuple[float, float, float]) -> float:
-        p, net, dt = self.params, self.network, self.dt
-        x_m, v_m, a_m = ref
-        e = x - x_m                                   # eq (29)
-        e_dot = v - v_m
-        s = e_dot + p.lam * e                         # eq (29)
-        x_r = a_m - p.lam * e_dot                     # eq (29): ẍ_r
-        sgn = (v > 0) - (v < 0)
-        psi = net.columns[net.index(x)]
-        self.s = s
-        self.m = 1.0 if abs(e) <= self.e_ad else 0.0  # eq (27)
-        # the weights are updated with this sample's s before they are used, so the
-        # estimate that goes out is one sample fresher (Euler step of eq 30)
-        if self.m and sgn:                            # adapt inside A_d only
-            g = -sgn * s                              # eq (30): −sgn(ẋ)·s
-            bar = net.c0_bound
-            c0 = net.c0 + dt * p.gamma_0 * projection(g, net.c0, bar)   # eqs (30), (31)
-            net.c0 = min(max(c0, -bar), bar)
-            net.adapt(psi, g, dt * p.gamma_i)         # eqs (30), (31), entered nodes only
-        if self.m and p.adapt_J_c:
-            self.J_hat += dt * p.gamma_J * projection(-x_r * s, self.J_hat, self.J_bar)
-            self.c_hat += dt * p.gamma_c * projection(-v * s, self.c_hat, self.c_bar)
-        f_hat = net.value(psi)                        # eq (9)
-        self.u_k = -p.k * s                           # eq (25)
-        self.u_a = self.J_hat * x_r + self.c_hat * v + sgn * f_hat   # eq (28), F̂_p = −sgn f̂_p
-        self.u_sl = -p.k_sl * ((s > 0) - (s < 0))     # eq (26)
-        u = self.m * (self.u_k + self.u_a) + (1.0 - self.m) * self.u_sl  # eq (24)
-        self.structural.step(t, abs(e) * self.counts_per_rad, net)
-        return min(max(u, -p.u_limit), p.u_limit)
+        u = adaptive_step(self.arrays, t, x, v, ref[0], ref[1], ref[2])
+        self.network.drain()
+        return u
+
+
+@njit(cache=True)
+def adaptive_step(c: ControllerArrays, t: float, x: float, v: float, x_m: float, v_m: float,
+                  a_m: float) -> float:
+    """One sample of eqs (24)–(31) and the structural rule; returns DAC volts."""
+    p, st, net = c.par, c.state, c.net
+    e = x - x_m                                   # eq (29)
+    e_dot = v - v_m
+    s = e_dot + p[LAM] * e                        # eq (29)
+    x_r = a_m - p[LAM] * e_dot                    # eq (29): ẍ_r
+    sgn = 1.0 if v > 0 else (-1.0 if v < 0 else 0.0)
+    psi = net.columns[nw.column_index(int(p[POINTS]), x)]
+    st[S] = s
+    m = 1.0 if abs(e) <= p[E_AD] else 0.0         # eq (27)
+    st[M] = m
+    dt = p[DT]
+    # the weights are updated with this sample's s before they are used, so the
+    # estimate that goes out is one sample fresher (Euler step of eq 30)
+    if m and sgn:                                 # adapt inside A_d only
+        g = -sgn * s                              # eq (30): −sgn(ẋ)·s
+        bar = net.c0_bound[0]
+        c0 = net.c0[0] + dt * p[GAMMA_0] * projection(g, net.c0[0], bar)   # eqs (30), (31)
+        net.c0[0] = min(max(c0, -bar), bar)
+        nw.adapt(net, psi, g, dt * p[GAMMA_I])    # eqs (30), (31), entered nodes only
+    if m and p[ADAPT_J_C]:
+        st[J_HAT] += dt * p[GAMMA_J] * projection(-x_r * s, st[J_HAT], p[J_BAR])
+        st[C_HAT] += dt * p[GAMMA_C] * projection(-v * s, st[C_HAT], p[C_BAR])
+    f_hat = nw.value(net, psi)                    # eq (9)
+    st[U_K] = -p[K] * s                           # eq (25)
+    st[U_A] = st[J_HAT] * x_r + st[C_HAT] * v + sgn * f_hat   # eq (28), F̂_p = −sgn f̂_p
+    st[U_SL] = -p[K_SL] * (1.0 if s > 0 else (-1.0 if s < 0 else 0.0))  # eq (26)
+    u = m * (st[U_K] + st[U_A]) + (1.0 - m) * st[U_SL]  # eq (24)
+    rule_step(c.rule, net, t, abs(e) * p[COUNTS_PER_RAD])
+    return min(max(u, -p[U_LIMIT]), p[U_LIMIT])

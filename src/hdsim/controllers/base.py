@@ -2,9 +2,26 @@
 
 from __future__ import annotations
 
+from typing import NamedTuple
+
+import numpy as np
+
 from hdsim.registry import Registry
 
 CONTROLLERS: Registry = Registry("controller")
+PID, OPEN_LOOP, ADAPTIVE = 0, 1, 2
+U_K, U_A, U_SL, M = range(4)   # ControllerArrays.state: the parts of u (eq 24) after a call
+
+
+class ControllerArrays(NamedTuple):
+    """One motor's controller as the compiled loop sees it (``kernel.controller_step``)."""
+
+    kind: int            # PID, OPEN_LOOP or ADAPTIVE
+    par: np.ndarray      # constants; each controller's module names the indices
+    state: np.ndarray    # u_k, u_a, u_sl (V), m, then the controller's own state
+    levels: np.ndarray   # open loop: the step levels, V
+    net: tuple           # NetworkArrays (zero nodes without a network)
+    rule: tuple          # RuleArrays (STATIC over zero nodes without a network)
 
 
 class Controller:
@@ -13,17 +30,31 @@ class Controller:
     x (rad) and v (rad/s) are the measured motor angle and velocity; ref is the reference
     model's (x_m, ẋ_m, ẍ_m). Returns DAC volts. After each call ``u_k``, ``u_a``, ``u_sl``
     (V) and ``m`` hold the parts of u (eq 24); ``network`` is the friction network or None.
+    ``arrays`` holds everything the compiled loop needs, valid after ``reset``.
     """
 
     network = None
-
-    def __init__(self) -> None:
-        self.u_k = self.u_a = self.u_sl = 0.0
-        self.m = 1.0
+    arrays: ControllerArrays
 
     def reset(self, rng) -> None:
-        self.u_k = self.u_a = self.u_sl = 0.0
-        self.m = 1.0
+        self.arrays.state[:] = 0.0
+        self.arrays.state[M] = 1.0
 
     def __call__(self, t: float, x: float, v: float, ref: tuple[float, float, float]) -> float:
         raise NotImplementedError
+
+    @property
+    def u_k(self) -> float:
+        return float(self.arrays.state[U_K])
+
+    @property
+    def u_a(self) -> float:
+        return float(self.arrays.state[U_A])
+
+    @property
+    def u_sl(self) -> float:
+        return float(self.arrays.state[U_SL])
+
+    @property
+    def m(self) -> float:
+        return float(self.arrays.state[M])

@@ -3,11 +3,15 @@
 The network input is the encoder angle, which takes ``table_points`` values per
 revolution, so Ψ is tabulated once at those angles: evaluating the network is a column
 lookup, exact for encoder-quantized input (nearest encoder angle otherwise).
+
+The arrays live in a ``NetworkArrays`` that the compiled loop reads and writes; node
+changes made there are written to an event buffer, which ``events`` turns into rows.
 """
 
 from __future__ import annotations
 
 import math
+from typing import NamedTuple
 
 import numpy as np
 from numba import njit
@@ -16,6 +20,29 @@ from hdsim.controllers.bases import NodeBasis
 
 TWO_PI = 2.0 * math.pi
 EVENT_FIELDS = ("t_s", "node", "change", "position_deg", "level", "reason")
+REASONS = ("static", "FA1 add", "FA1 remove last added", "FA2 bring back", "FA2 remove",
+           "Sanner keep", "Sanner drop")
+STATIC, FA1_ADD, FA1_REMOVE, FA2_BACK, FA2_REMOVE, SANNER_KEEP, SANNER_DROP = range(len(REASONS))
+EVENT_BUFFER = 4096   # rows of the compiled event buffer beyond one sample's worst case
+
+
+class NetworkArrays(NamedTuple):
+    c0: np.ndarray         # (1,) Ĉ_0, V
+    c0_bound: np.ndarray   # (1,) C̄_0, V
+    weights: np.ndarray    # (n,) Ĉ_i, V
+    bound: np.ndarray      # (n,) C̄_i, V
+    active: np.ndarray     # (n,) bool: α_i
+    candidate: np.ndarray  # (n,) bool: entered the network, its weight adapts
+    columns: np.ndarray    # (points, n): Ψ at each encoder angle
+    events: np.ndarray     # (rows, 4): t (s), node, change (±1), reason (index in REASONS)
+    n_events: np.ndarray   # (1,) int64: rows of events in use
+
+
+def no_network() -> NetworkArrays:
+    """The arrays of a controller without a network (zero nodes)."""
+    return NetworkArrays(np.zeros(1), np.zeros(1), np.zeros(0), np.zeros(0), np.zeros(0, bool),
+                         np.zeros(0, bool), np.zeros((1, 0)), np.zeros((1, 4)),
+                         np.zeros(1, np.int64))
 
 
 class Network:
@@ -23,85 +50,144 @@ class Network:
 
     def __init__(self, basis: NodeBasis, table_points: int, f_max: float):
         self.basis = basis
-        self.n = basis.n
+        self.n = n = basis.n
         self.points = table_points
         grid = np.arange(table_points) * (TWO_PI / table_points)
-        self.columns = np.ascontiguousarray(basis.evaluate(grid))  # (points, n): Ψ at each angle
         l1, l2 = basis.l1_l2()
-        self.c0_bound = f_max                              # C̄_0: friction the amplifier can meet
-        self.bound = f_max * l1 / np.maximum(l2, 1e-300)   # C̄_i ≥ |⟨f_p, Ψ_i⟩|/‖Ψ_i‖² (4.2)
+        self.arrays = NetworkArrays(
+            c0=np.zeros(1), c0_bound=np.array([f_max]),      # C̄_0: what the amplifier can meet
+            weights=np.zeros(n),
+            bound=f_max * l1 / np.maximum(l2, 1e-300),       # C̄_i ≥ |⟨f_p, Ψ_i⟩|/‖Ψ_i‖² (4.2)
+            active=np.zeros(n, bool), candidate=np.zeros(n, bool),
+            columns=np.ascontiguousarray(basis.evaluate(grid)),
+            events=np.zeros((EVENT_BUFFER + n + 1, 4)), n_events=np.zeros(1, np.int64))
+        self.weights, self.bound = self.arrays.weights, self.arrays.bound
+        self.active, self.candidate = self.arrays.active, self.arrays.candidate
+        self.columns = self.arrays.columns
+        self.c0_bound = f_max
         self.reset()
 
     def reset(self) -> None:
-        self.c0 = 0.0
-        self.weights = np.zeros(self.n)
-        self.active = np.zeros(self.n, bool)      # α_i
-        self.candidate = np.zeros(self.n, bool)   # entered the network: its weight adapts
-        self.events: list[tuple] = []
+        a = self.arrays
+        a.c0[0] = 0.0
+        a.weights[:] = 0.0
+        a.active[:] = False
+        a.candidate[:] = False
+        a.n_events[0] = 0
+        self._events: list[tuple] = []
+
+    @property
+    def c0(self) -> float:
+        return float(self.arrays.c0[0])
+
+    @c0.setter
+    def c0(self, value: float) -> None:
+        self.arrays.c0[0] = value
 
     @property
     def n_active(self) -> int:
         return int(np.count_nonzero(self.active))
 
+    @property
+    def events(self) -> list[tuple]:
+        """Every node change so far: rows of EVENT_FIELDS."""
+        self.drain()
+        return self._events
+
+    def drain(self) -> None:
+        """Move the compiled event buffer into ``events``."""
+        a = self.arrays
+        pos, level = self.basis.position_deg, self.basis.level
+        for t, i, change, reason in a.events[: a.n_events[0]]:
+            i = int(i)
+            self._events.append((float(t), i, int(change), float(pos[i]), int(level[i]),
+                                 REASONS[int(reason)]))
+        a.n_events[0] = 0
+
     def index(self, x: float) -> int:
         """Table column of motor angle x (rad)."""
-        return int(round(x * (self.points / TWO_PI))) % self.points
-
-    def value(self, psi: np.ndarray) -> float:
-        """f̂_p where Ψ = psi = columns[index], eq (9)."""
-        return self.c0 + _active_dot(self.weights, self.active, psi)
+        return column_index(self.points, x)
 
     def estimate(self, x: np.ndarray) -> np.ndarray:
         """f̂_p(x) (V) on an array of angles (rad), for figures."""
         psi = self.basis.evaluate(x)
         return self.c0 + psi[..., self.active] @ self.weights[self.active]
 
-    def adapt(self, psi: np.ndarray, gradient: float, gain: float) -> None:
-        """Ĉ_i += gain·℘(gradient·Ψ_i, Ĉ_i, C̄_i) for every entered node, then clip (eqs 30, 31)."""
-        _adapt(self.weights, self.bound, self.candidate, psi, gradient, gain)
-
-    def _log(self, t: float, i: int, change: int, reason: str) -> None:
-        pos = float(self.basis.position_deg[i])
-        self.events.append((t, i, change, pos, int(self.basis.level[i]), reason))
-
     def enter(self, i: int, t: float, reason: str) -> None:
         """Add node i with Ĉ_i = 0 (5.1)."""
-        self.weights[i] = 0.0
-        self.candidate[i] = True
-        self.active[i] = True
-        self._log(t, i, +1, reason)
+        enter(self.arrays, i, t, REASONS.index(reason))
 
     def retire(self, i: int, t: float, reason: str) -> None:
         """Return node i to the queue: it leaves and its weight stops adapting."""
-        if self.active[i]:
-            self._log(t, i, -1, reason)
-        self.active[i] = False
-        self.candidate[i] = False
-        self.weights[i] = 0.0
+        retire(self.arrays, i, t, REASONS.index(reason))
 
     def set_active(self, i: int, on: bool, t: float, reason: str) -> None:
         """α_i ← on for an entered node, logging the change."""
-        if self.active[i] != on:
-            self.active[i] = on
-            self._log(t, i, +1 if on else -1, reason)
+        set_active(self.arrays, i, on, t, REASONS.index(reason))
 
 
 @njit(cache=True)
-def _active_dot(weights: np.ndarray, active: np.ndarray, psi: np.ndarray) -> float:
+def column_index(points: int, x: float) -> int:
+    return int(round(x * (points / TWO_PI))) % points
+
+
+@njit(cache=True)
+def value(net: NetworkArrays, psi) -> float:
+    """f̂_p where Ψ = psi = columns[index], eq (9)."""
     total = 0.0
-    for i in range(weights.shape[0]):
-        if active[i]:
-            total += weights[i] * psi[i]
-    return total
+    for i in range(net.weights.shape[0]):
+        if net.active[i]:
+            total += net.weights[i] * psi[i]
+    return net.c0[0] + total
 
 
 @njit(cache=True)
-def _adapt(weights, bound, candidate, psi, gradient, gain) -> None:
-    for i in range(weights.shape[0]):
-        if not candidate[i]:
-            continue
-        x = gradient * psi[i]
-        w, z = weights[i], bound[i]
-        if abs(w) < z or (w >= z and x < 0.0) or (w <= -z and x > 0.0):   # ℘, eq (31)
-            w += gain * x
-        weights[i] = min(max(w, -z), z)
+def projection(x: float, y: float, z: float) -> float:
+    """℘(x, y, z) of eq (31): x unless y is at its bound ±z and x pushes it outward."""
+    return x if abs(y) < z or (y >= z and x < 0.0) or (y <= -z and x > 0.0) else 0.0
+
+
+@njit(cache=True)
+def adapt(net: NetworkArrays, psi, gradient: float, gain: float) -> None:
+    """Ĉ_i += gain·℘(gradient·Ψ_i, Ĉ_i, C̄_i) for every entered node, then clip (eqs 30, 31)."""
+    for i in range(net.weights.shape[0]):
+        if net.candidate[i]:
+            z = net.bound[i]
+            w = net.weights[i] + gain * projection(gradient * psi[i], net.weights[i], z)
+            net.weights[i] = min(max(w, -z), z)
+
+
+@njit(cache=True)
+def _log(net: NetworkArrays, t: float, i: int, change: int, reason: int) -> None:
+    row = net.n_events[0]
+    net.events[row, 0] = t
+    net.events[row, 1] = i
+    net.events[row, 2] = change
+    net.events[row, 3] = reason
+    net.n_events[0] = row + 1
+
+
+@njit(cache=True)
+def enter(net: NetworkArrays, i: int, t: float, reason: int) -> None:
+    """Add node i with Ĉ_i = 0 (5.1)."""
+    net.weights[i] = 0.0
+    net.candidate[i] = True
+    net.active[i] = True
+    _log(net, t, i, 1, reason)
+
+
+@njit(cache=True)
+def retire(net: NetworkArrays, i: int, t: float, reason: int) -> None:
+    """Node i leaves, its weight stops adapting and returns to 0."""
+    if net.active[i]:
+        _log(net, t, i, -1, reason)
+    net.active[i] = False
+    net.candidate[i] = False
+    net.weights[i] = 0.0
+
+
+@njit(cache=True)
+def set_active(net: NetworkArrays, i: int, on: bool, t: float, reason: int) -> None:
+    if net.active[i] != on:
+        net.active[i] = on
+        _log(net, t, i, 1 if on else -1, reason)

@@ -5,10 +5,16 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from hdsim.controllers.base import Controller
+import numpy as np
+from numba import njit
+
+from hdsim.controllers.base import OPEN_LOOP, U_K, Controller, ControllerArrays
+from hdsim.controllers.network import no_network
 from hdsim.params import ConfigError, bounded, positive
+from hdsim.structural.rules import STATIC, rule_arrays
 
 WAVEFORMS = ("steps", "sine", "chirp")
+WAVEFORM, AMPLITUDE, OFFSET, FREQUENCY, FREQUENCY_END, SWEEP_TIME, HOLD_TIME, GAIN = range(8)
 
 
 @dataclass(frozen=True)
@@ -31,23 +37,42 @@ class OpenLoopParams:
             raise ConfigError(f"config key '{prefix}.levels': need at least one level")
 
 
+def _par(p: OpenLoopParams, gain: float) -> np.ndarray:
+    return np.array([WAVEFORMS.index(p.waveform), p.amplitude, p.offset, p.frequency,
+                     p.frequency_end, p.sweep_time, p.hold_time, gain])
+
+
 def waveform(p: OpenLoopParams, t: float) -> float:
     """The open-loop DAC voltage at time t (s)."""
-    if p.waveform == "steps":
-        return p.offset + p.levels[int(t // p.hold_time) % len(p.levels)]
-    if p.waveform == "sine":
-        return p.offset + p.amplitude * math.sin(2.0 * math.pi * p.frequency * t)
-    tau = math.fmod(t, p.sweep_time)                 # linear chirp f0 → f1
-    k = (p.frequency_end - p.frequency) / p.sweep_time
-    return p.offset + p.amplitude * math.sin(2.0 * math.pi * (p.frequency * tau + 0.5 * k * tau**2))
+    return waveform_value(_par(p, 1.0), np.array(p.levels, float), t)
+
+
+@njit(cache=True)
+def waveform_value(par, levels, t: float) -> float:
+    kind, amplitude, offset = par[WAVEFORM], par[AMPLITUDE], par[OFFSET]
+    if kind == 0:                                    # steps
+        return offset + levels[int(t // par[HOLD_TIME]) % levels.shape[0]]
+    f0 = par[FREQUENCY]
+    if kind == 1:                                    # sine
+        return offset + amplitude * math.sin(2.0 * math.pi * f0 * t)
+    tau = np.fmod(t, par[SWEEP_TIME])              # linear chirp f0 → f1
+    k = (par[FREQUENCY_END] - f0) / par[SWEEP_TIME]
+    return offset + amplitude * math.sin(2.0 * math.pi * (f0 * tau + 0.5 * k * tau**2))
 
 
 class OpenLoop(Controller):
     def __init__(self, params: OpenLoopParams, motor: int):
-        super().__init__()
         self.params = params
-        self.gain = params.gains[motor - 1]
+        self.arrays = ControllerArrays(OPEN_LOOP, _par(params, params.gains[motor - 1]),
+                                       np.zeros(4), np.array(params.levels, float), no_network(),
+                                       rule_arrays(STATIC, 0))
+        self.reset(None)
 
     def __call__(self, t, x, v, ref) -> float:
-        self.u_k = self.gain * waveform(self.params, t)
-        return self.u_k
+        return openloop_step(self.arrays, t)
+
+
+@njit(cache=True)
+def openloop_step(c: ControllerArrays, t: float) -> float:
+    c.state[U_K] = c.par[GAIN] * waveform_value(c.par, c.levels, t)
+    return c.state[U_K]

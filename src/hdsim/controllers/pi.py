@@ -4,8 +4,16 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from hdsim.controllers.base import Controller
+import numpy as np
+from numba import njit
+
+from hdsim.controllers.base import PID, U_K, Controller, ControllerArrays
+from hdsim.controllers.network import no_network
 from hdsim.params import positive
+from hdsim.structural.rules import STATIC, rule_arrays
+
+KP, KI, KD, U_LIMIT, DT = range(5)   # par
+INTEGRAL = 4                         # state, after the parts of u
 
 
 @dataclass(frozen=True)
@@ -27,24 +35,27 @@ class PIDController(Controller):
     in the direction that would grow it (conditional-integration anti-windup)."""
 
     def __init__(self, params: PIParams, dt: float):
-        super().__init__()
         self.params = params
-        self.dt = dt
         self.kp, self.ki, self.kd = pid_gains(params)
-
-    def reset(self, rng) -> None:
-        super().reset(rng)
-        self.integral = 0.0
+        self.arrays = ControllerArrays(PID, np.array([self.kp, self.ki, self.kd, params.u_limit, dt]),
+                                       np.zeros(INTEGRAL + 1), np.zeros(0), no_network(),
+                                       rule_arrays(STATIC, 0))
+        self.reset(None)
 
     def __call__(self, t: float, x: float, v: float, ref: tuple[float, float, float]) -> float:
-        x_m, v_m, _ = ref
-        e, e_dot = x - x_m, v - v_m
-        lim = self.params.u_limit
-        trial = self.integral + e * self.dt
-        u = -(self.kp * e + self.ki * trial + self.kd * e_dot)
-        if abs(u) < lim or (u > 0) == (e > 0):        # saturated outward: keep the old integral
-            self.integral = trial
-        else:
-            u = -(self.kp * e + self.ki * self.integral + self.kd * e_dot)
-        self.u_k = u
-        return max(-lim, min(lim, u))
+        return pid_step(self.arrays, x, v, ref[0], ref[1])
+
+
+@njit(cache=True)
+def pid_step(c: ControllerArrays, x: float, v: float, x_m: float, v_m: float) -> float:
+    p, st = c.par, c.state
+    e, e_dot = x - x_m, v - v_m
+    lim = p[U_LIMIT]
+    trial = st[INTEGRAL] + e * p[DT]
+    u = -(p[KP] * e + p[KI] * trial + p[KD] * e_dot)
+    if abs(u) < lim or (u > 0) == (e > 0):        # saturated outward: keep the old integral
+        st[INTEGRAL] = trial
+    else:
+        u = -(p[KP] * e + p[KI] * st[INTEGRAL] + p[KD] * e_dot)
+    st[U_K] = u
+    return max(-lim, min(lim, u))

@@ -6,6 +6,7 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+from numba import njit
 from scipy.linalg import expm
 
 from hdsim.params import bounded, positive
@@ -22,12 +23,14 @@ class ReferenceParams:
 
 class ReferenceModel:
     """J_m ẍ_m + c_m ẋ_m + k_m x_m = r (eq 10) with J_m = 1, c_m = 2ζω, k_m = ω²,
-    discretized exactly for r held over each sample (taken at the sample's midpoint)."""
+    discretized exactly for r held over each sample (taken at the sample's midpoint).
+
+    ``coef`` holds sign, amplitude (rad), period (s), ω, ζ, dt (s) and the exact
+    discretization a00 a01 a10 a11 b0 b1; ``state`` holds x_m (rad), ẋ_m (rad/s).
+    """
 
     def __init__(self, params: ReferenceParams, dt: float, counts_per_rev: int, sign: float):
         self.params = params
-        self.dt = dt
-        self.sign = sign
         self.slope = params.counts_per_sample / dt * (2.0 * math.pi / counts_per_rev)
         self.amplitude = params.amplitude_rev * 2.0 * math.pi
         w, z = params.omega, params.zeta
@@ -36,25 +39,36 @@ class ReferenceModel:
         big = np.zeros((3, 3))
         big[:2, :2], big[:2, 2] = a * dt, b * dt
         e = expm(big)
-        (self._a00, self._a01), (self._a10, self._a11) = e[:2, :2].tolist()
-        self._b0, self._b1 = e[:2, 2].tolist()
         self.period = 4.0 * self.amplitude / self.slope
-        self.reset()
+        self.coef = np.array([sign, self.amplitude, self.period, w, z, dt,
+                              *e[:2, :2].ravel(), *e[:2, 2]])
+        self.state = np.zeros(2)
 
     def reset(self) -> None:
-        self.x = self.v = 0.0
+        self.state[:] = 0.0
 
     def r(self, t: float) -> float:
         """The triangle 0 → +A → −A → 0 … at |dr/dt| = slope (figure 13)."""
-        phase = (t / self.period + 0.25) % 1.0
-        return self.sign * self.amplitude * (1.0 - 4.0 * abs(phase - 0.5))
+        return triangle_wave(self.coef, t)
 
     def sample(self, t: float) -> tuple[float, float, float]:
         """(x_m, ẋ_m, ẍ_m) at time t, then advance one sample."""
-        w, z = self.params.omega, self.params.zeta
-        x, v = self.x, self.v
-        acc = w * w * (self.r(t) - x) - 2.0 * z * w * v       # eq (10)
-        r_mid = self.r(t + 0.5 * self.dt)
-        self.x = self._a00 * x + self._a01 * v + self._b0 * r_mid
-        self.v = self._a10 * x + self._a11 * v + self._b1 * r_mid
-        return x, v, acc
+        return reference_sample(self.coef, self.state, t)
+
+
+@njit(cache=True)
+def triangle_wave(coef, t: float) -> float:
+    phase = (t / coef[2] + 0.25) % 1.0
+    return coef[0] * coef[1] * (1.0 - 4.0 * abs(phase - 0.5))
+
+
+@njit(cache=True)
+def reference_sample(coef, state, t: float) -> tuple[float, float, float]:
+    """(x_m, ẋ_m, ẍ_m) at time t, then advance ``state`` one sample."""
+    w, z, dt = coef[3], coef[4], coef[5]
+    x, v = state[0], state[1]
+    acc = w * w * (triangle_wave(coef, t) - x) - 2.0 * z * w * v     # eq (10)
+    r_mid = triangle_wave(coef, t + 0.5 * dt)
+    state[0] = coef[6] * x + coef[7] * v + coef[10] * r_mid
+    state[1] = coef[8] * x + coef[9] * v + coef[11] * r_mid
+    return x, v, acc

@@ -3,15 +3,19 @@
 Each model turns the profile f_p (volts) into MuJoCo inputs for one control period:
 a ``frictionloss`` (N·m) for MuJoCo's friction constraint, which sticks without chattering
 (true sticking with noslip iterations), and, for LuGre, a torque applied every substep.
+The compiled loop calls ``friction_level`` and ``lugre_torque`` on a model's ``arrays``.
 """
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
+from typing import NamedTuple
 
 import numpy as np
+from numba import njit
 
-from hdsim.friction.profiles import Profile, ProfileParams, make_profile
+from hdsim.friction.profiles import Profile, ProfileParams, make_profile, profile_value
 from hdsim.params import ConfigError, bounded, positive
 from hdsim.registry import Registry
 
@@ -36,50 +40,64 @@ class FrictionParams:
             )
 
 
+COULOMB, STRIBECK, LUGRE = range(3)
+# FrictionArrays.par
+VOLT_TO_TORQUE, STATIC_RATIO, STICK_VELOCITY, STRIBECK_VELOCITY, SIGMA_0, SIGMA_1, MEAN = range(7)
+
+
+class FrictionArrays(NamedTuple):
+    kind: int            # COULOMB, STRIBECK or LUGRE
+    par: np.ndarray      # see the index names above (N·m/V, 1, rad/s, rad/s, N·m/rad, N·m·s/rad, V)
+    a: np.ndarray        # Fourier cos coefficients of f_p, V
+    b: np.ndarray        # Fourier sin coefficients of f_p, V
+    samples: np.ndarray  # samples of f_p over a revolution (V), or empty
+    z: np.ndarray        # (n,) LuGre bristle deflection, rad
+
+
 class FrictionModel:
     """Base: Coulomb level f_p(q)·3K_m/R_0 handed to MuJoCo's frictionloss."""
 
-    per_substep = False
+    kind = COULOMB
 
     def __init__(self, params: FrictionParams, volt_to_torque: float, n_joints: int = 2):
         self.params = params
         self.profile: Profile = make_profile(params.profile)
-        self.volt_to_torque = volt_to_torque
+        p, prof = params, self.profile
+        par = [volt_to_torque, p.static_ratio, p.stick_velocity, p.stribeck_velocity,
+               p.lugre_stiffness, p.lugre_damping, prof.mean]
+        self.arrays = FrictionArrays(self.kind, np.array(par), prof.a, prof.b, prof.table,
+                                     np.zeros(n_joints))
         self.n = n_joints
 
+    @property
+    def per_substep(self) -> bool:
+        return self.kind == LUGRE
+
     def reset(self, rng: np.random.Generator) -> None:
-        """No random state; kept for the plant-effect interface."""
+        """The LuGre bristles at rest; the other models have no state."""
+        self.arrays.z[:] = 0.0
 
     def coulomb_torque(self, q: np.ndarray) -> np.ndarray:
         """f_p(q) in N·m at the motor."""
-        return self.profile(q) * self.volt_to_torque
+        return self.profile(q) * self.arrays.par[VOLT_TO_TORQUE]
 
     def frictionloss(self, q: np.ndarray, v: np.ndarray) -> np.ndarray:
         """Friction-constraint level (N·m) for the next control period."""
-        f = self.coulomb_torque(q)
-        for j in range(len(f)):                    # static 3 % above Coulomb while stuck (2.4)
-            if abs(v[j]) < self.params.stick_velocity:
-                f[j] *= self.params.static_ratio
-        return f
-
-    def substep_torque(self, q: np.ndarray, v: np.ndarray, dt: float) -> np.ndarray:
-        raise NotImplementedError
+        out = np.empty(len(q))
+        friction_level(self.arrays, np.asarray(q, float), np.asarray(v, float), out)
+        return out
 
 
 @FRICTION_MODELS.add("coulomb-periodic")
 class CoulombPeriodic(FrictionModel):
-    """Eq (3): sign(q̇)·f_p(q), breakaway at static_ratio·f_p(q)."""
+    """Eq (3): sign(q̇)·f_p(q), breakaway at static_ratio·f_p(q) (3 % above, 2.4)."""
 
 
 @FRICTION_MODELS.add("stribeck")
 class Stribeck(FrictionModel):
     """f_p(q)·(1 + (F_s/F_c − 1)·exp(−(q̇/v_s)²)): friction falls from static to Coulomb."""
 
-    def frictionloss(self, q: np.ndarray, v: np.ndarray) -> np.ndarray:
-        p = self.params
-        return self.coulomb_torque(q) * (
-            1.0 + (p.static_ratio - 1.0) * np.exp(-((v / p.stribeck_velocity) ** 2))
-        )
+    kind = STRIBECK
 
 
 @FRICTION_MODELS.add("lugre")
@@ -90,26 +108,49 @@ class LuGre(FrictionModel):
     so the stiff bristle state needs no tiny step. Torque is applied every substep.
     """
 
-    per_substep = True
+    kind = LUGRE
 
-    def reset(self, rng: np.random.Generator) -> None:
-        self.z = np.zeros(self.n)
 
-    def frictionloss(self, q: np.ndarray, v: np.ndarray) -> np.ndarray:
-        return np.zeros(self.n)
+@njit(cache=True)
+def _coulomb(fr: FrictionArrays, q: float) -> float:
+    return profile_value(q, fr.par[MEAN], fr.a, fr.b, fr.samples) * fr.par[VOLT_TO_TORQUE]
 
-    def substep_torque(self, q: np.ndarray, v: np.ndarray, dt: float) -> np.ndarray:
-        p = self.params
-        g = self.coulomb_torque(q) * (
-            1.0 + (p.static_ratio - 1.0) * np.exp(-((v / p.stribeck_velocity) ** 2))
-        )
-        g = np.maximum(g, 1e-12)
-        z_ss = np.sign(v) * g / p.lugre_stiffness
-        rate = p.lugre_stiffness * np.abs(v) / g
-        z_new = np.where(rate > 0, z_ss + (self.z - z_ss) * np.exp(-rate * dt), self.z + v * dt)
-        zdot = (z_new - self.z) / dt
-        self.z = z_new
-        return -(p.lugre_stiffness * z_new + p.lugre_damping * zdot)
+
+@njit(cache=True)
+def _stribeck(fr: FrictionArrays, q: float, v: float) -> float:
+    p = fr.par
+    return _coulomb(fr, q) * (1.0 + (p[STATIC_RATIO] - 1.0)
+                              * math.exp(-((v / p[STRIBECK_VELOCITY]) ** 2)))
+
+
+@njit(cache=True)
+def friction_level(fr: FrictionArrays, q, v, out) -> None:
+    """MuJoCo frictionloss (N·m) per joint for the next control period (0 for LuGre)."""
+    for j in range(q.shape[0]):
+        if fr.kind == LUGRE:
+            out[j] = 0.0
+        elif fr.kind == STRIBECK:
+            out[j] = _stribeck(fr, q[j], v[j])
+        else:
+            out[j] = _coulomb(fr, q[j])
+            if abs(v[j]) < fr.par[STICK_VELOCITY]:    # static 3 % above Coulomb while stuck
+                out[j] *= fr.par[STATIC_RATIO]
+
+
+@njit(cache=True)
+def lugre_torque(fr: FrictionArrays, q, v, dt: float, out) -> None:
+    """LuGre torque (N·m) per joint over one substep of dt (s), advancing z exactly."""
+    s0, s1 = fr.par[SIGMA_0], fr.par[SIGMA_1]
+    for j in range(q.shape[0]):
+        g = max(_stribeck(fr, q[j], v[j]), 1e-12)
+        sgn = 1.0 if v[j] > 0 else (-1.0 if v[j] < 0 else 0.0)
+        z_ss = sgn * g / s0
+        rate = s0 * abs(v[j]) / g
+        z = fr.z[j]
+        z_new = z_ss + (z - z_ss) * math.exp(-rate * dt) if rate > 0 else z + v[j] * dt
+        zdot = (z_new - z) / dt
+        fr.z[j] = z_new
+        out[j] = -(s0 * z_new + s1 * zdot)
 
 
 def make_friction(params: FrictionParams, volt_to_torque: float) -> FrictionModel:

@@ -55,9 +55,9 @@ class Profile:
         if not (np.all(np.isfinite(self.cos)) and np.all(np.isfinite(self.sin))):
             raise ConfigError("config key 'friction.profile': coefficients not finite")
         n = max(len(self.cos), len(self.sin))
-        self._a, self._b = np.zeros(n), np.zeros(n)
-        self._a[: len(self.cos)] = self.cos
-        self._b[: len(self.sin)] = self.sin
+        self.a, self.b = np.zeros(n), np.zeros(n)
+        self.a[: len(self.cos)] = self.cos
+        self.b[: len(self.sin)] = self.sin
         grid = np.linspace(0.0, TWO_PI, 2048, endpoint=False)
         if np.min(self(grid)) < 0.0:
             raise ConfigError("config key 'friction.profile': f_p must stay >= 0 everywhere")
@@ -66,33 +66,36 @@ class Profile:
         q = np.asarray(q, float)
         flat = np.ascontiguousarray(q.reshape(-1))
         out = np.empty(flat.shape[0])
-        if self.samples is not None:
-            _interpolate(flat, self.samples, out)
-        else:
-            _fourier(flat, self.mean, self._a, self._b, out)
+        _profile_values(flat, self.mean, self.a, self.b, self.table, out)
         return out.reshape(q.shape)
 
-
-@njit(cache=True)
-def _fourier(q, mean, a, b, out):
-    """mean + Σ a_n cos(n q) + b_n sin(n q)."""
-    for i in range(q.shape[0]):
-        total = mean
-        for n in range(a.shape[0]):
-            total += a[n] * np.cos((n + 1) * q[i]) + b[n] * np.sin((n + 1) * q[i])
-        out[i] = total
+    @property
+    def table(self) -> np.ndarray:
+        """The samples of a sampled profile; empty for a Fourier one."""
+        return np.zeros(0) if self.samples is None else self.samples
 
 
 @njit(cache=True)
-def _interpolate(q, samples, out):
-    """Periodic linear interpolation of samples taken at q = 2πk/K."""
+def profile_value(q: float, mean: float, a, b, samples) -> float:
+    """f_p(q) (V): periodic linear interpolation of samples taken at q = 2πk/K if there
+    are any, else mean + Σ a_n cos(n q) + b_n sin(n q)."""
     k = samples.shape[0]
-    for i in range(q.shape[0]):
-        pos = (q[i] % TWO_PI) / TWO_PI * k
+    if k:
+        pos = (q % TWO_PI) / TWO_PI * k
         i0 = int(np.floor(pos))
         w = pos - i0
         i0 %= k
-        out[i] = (1.0 - w) * samples[i0] + w * samples[(i0 + 1) % k]
+        return (1.0 - w) * samples[i0] + w * samples[(i0 + 1) % k]
+    total = mean
+    for n in range(a.shape[0]):
+        total += a[n] * np.cos((n + 1) * q) + b[n] * np.sin((n + 1) * q)
+    return total
+
+
+@njit(cache=True)
+def _profile_values(q, mean, a, b, samples, out) -> None:
+    for i in range(q.shape[0]):
+        out[i] = profile_value(q[i], mean, a, b, samples)
 
 
 PROFILES: Registry = Registry("friction profile")

@@ -8,14 +8,22 @@ velocity-loss (velocity estimate 0), stuck-dac (DAC output held), resistance-ste
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
+from numba import njit
 
 from hdsim.params import ConfigError, bounded, positive
+from hdsim.plant.plant import END_EFFECTOR
 
 FAULT_KINDS = ("none", "encoder-glitch", "encoder-dropout", "velocity-loss", "stuck-dac",
                "resistance-step", "payload")
+NONE, GLITCH, DROPOUT, VELOCITY_LOSS, STUCK_DAC, RESISTANCE_STEP, PAYLOAD = range(len(FAULT_KINDS))
+# FaultArrays.par, then .state (NaN: nothing held yet)
+KIND, MOTOR, START, DURATION, GLITCH_COUNTS, RESISTANCE_RATIO, PAYLOAD_MASS = range(7)
+STARTED, HELD_COUNT, HELD_VEL, HELD_U = range(4)
 
 
 @dataclass(frozen=True)
@@ -34,52 +42,70 @@ class FaultParams:
                               f"choices: {', '.join(FAULT_KINDS)}")
 
 
+class FaultArrays(NamedTuple):
+    par: np.ndarray     # see the index names above; MOTOR is 0 or 1
+    state: np.ndarray
+
+
 class Faults:
     """Applies a FaultParams inside the control loop; ``reset()`` before each run."""
 
     def __init__(self, params: FaultParams):
-        self.p = params
-        self.j = params.motor - 1
+        p = params
+        par = [FAULT_KINDS.index(p.kind), p.motor - 1, p.start, p.duration, p.glitch_counts,
+               p.resistance_ratio, p.payload_mass]
+        self.arrays = FaultArrays(np.array(par, float), np.zeros(4))
 
     def reset(self) -> None:
-        self.started = False
-        self.held_count = self.held_vel = self.held_u = None
-
-    def _window(self, t: float) -> bool:
-        return self.p.start <= t < self.p.start + self.p.duration
-
-    def sense(self, t: float, count: np.ndarray, vel: np.ndarray):
-        """The encoder reading the controllers see."""
-        kind, j = self.p.kind, self.j
-        if kind == "encoder-glitch" and t >= self.p.start:
-            count = count.copy()
-            count[j] += self.p.glitch_counts
-        elif kind == "encoder-dropout" and self._window(t):
-            if self.held_count is None:
-                self.held_count, self.held_vel = int(count[j]), float(vel[j])
-            count, vel = count.copy(), vel.copy()
-            count[j], vel[j] = self.held_count, self.held_vel
-        elif kind == "velocity-loss" and self._window(t):
-            vel = vel.copy()
-            vel[j] = 0.0
-        return count, vel
+        self.arrays.state[:] = [0.0, math.nan, math.nan, math.nan]
 
     def actuate(self, t: float, u: np.ndarray) -> np.ndarray:
         """The DAC command that reaches the plant."""
-        if self.p.kind == "stuck-dac" and self._window(t):
-            if self.held_u is None:
-                self.held_u = float(u[self.j])
-            u = u.copy()
-            u[self.j] = self.held_u
+        u = np.array(u, float)
+        faults_actuate(self.arrays, t, u)
         return u
 
     def change_plant(self, t: float, plant) -> None:
         """Once, at start: the resistance step or the payload."""
-        if self.started or t < self.p.start:
-            return
-        self.started = True
-        if self.p.kind == "resistance-step":
-            plant.resistance_scale[self.j] = self.p.resistance_ratio
-        elif self.p.kind == "payload":
-            body = plant.model.body("end_effector").id
-            plant.model.body_mass[body] += self.p.payload_mass
+        faults_change_plant(self.arrays, t, plant.arrays)
+
+
+@njit(cache=True)
+def _window(f: FaultArrays, t: float) -> bool:
+    return f.par[START] <= t < f.par[START] + f.par[DURATION]
+
+
+@njit(cache=True)
+def faults_sense(f: FaultArrays, t: float, count, vel) -> None:
+    """The encoder reading the controllers see, in place of count and vel."""
+    kind, j, st = f.par[KIND], int(f.par[MOTOR]), f.state
+    if kind == GLITCH and t >= f.par[START]:
+        count[j] += int(f.par[GLITCH_COUNTS])
+    elif kind == DROPOUT and _window(f, t):
+        if math.isnan(st[HELD_COUNT]):
+            st[HELD_COUNT], st[HELD_VEL] = count[j], vel[j]
+        count[j], vel[j] = int(st[HELD_COUNT]), st[HELD_VEL]
+    elif kind == VELOCITY_LOSS and _window(f, t):
+        vel[j] = 0.0
+
+
+@njit(cache=True)
+def faults_actuate(f: FaultArrays, t: float, u) -> None:
+    """The DAC command that reaches the plant, in place of u."""
+    if f.par[KIND] == STUCK_DAC and _window(f, t):
+        j = int(f.par[MOTOR])
+        if math.isnan(f.state[HELD_U]):
+            f.state[HELD_U] = u[j]
+        u[j] = f.state[HELD_U]
+
+
+@njit(cache=True)
+def faults_change_plant(f: FaultArrays, t: float, plant) -> None:
+    """Once, at start: the resistance step or the payload (plant: a PlantArrays)."""
+    if f.state[STARTED] or t < f.par[START]:
+        return
+    f.state[STARTED] = 1.0
+    if f.par[KIND] == RESISTANCE_STEP:
+        plant.resistance_scale[int(f.par[MOTOR])] = f.par[RESISTANCE_RATIO]
+    elif f.par[KIND] == PAYLOAD:
+        plant.body_mass[plant.ids[END_EFFECTOR]] += f.par[PAYLOAD_MASS]

@@ -2,8 +2,9 @@
 
 from __future__ import annotations
 
-import math
+import ctypes
 from dataclasses import dataclass
+from pathlib import Path
 
 import mujoco
 import numpy as np
@@ -12,6 +13,22 @@ from hdsim import MODEL_PATH
 from hdsim.plant.params import PlantParams
 
 MOTORS = (1, 2)
+
+
+def _mj_step():
+    """MuJoCo's C ``mj_step(const mjModel*, mjData*)``, for the compiled loop to call."""
+    folder = Path(mujoco.__file__).parent
+    libraries = sorted(folder.glob("libmujoco.so*")) + sorted(folder.glob("libmujoco*.dylib")) \
+        + sorted(folder.glob("mujoco*.dll"))
+    if not libraries:
+        raise ImportError(f"no MuJoCo shared library in {folder}")
+    step = ctypes.CDLL(str(libraries[0])).mj_step
+    step.argtypes = [ctypes.c_void_p, ctypes.c_void_p]
+    step.restype = None
+    return step
+
+
+MJ_STEP = _mj_step()
 
 
 @dataclass
@@ -52,13 +69,6 @@ def load_model(params: PlantParams, path=MODEL_PATH) -> tuple[mujoco.MjModel, Mo
         tip_2_site=model.site("tip_2").id,
     )
     return model, ids
-
-
-def loop_gap(data: mujoco.MjData, ids: ModelIds) -> float:
-    """Distance (m) between the two distal tips that the loop constraint joins, as of the
-    last kinematics MuJoCo computed (the start of the last substep)."""
-    a, b = data.site_xpos[ids.tip_site], data.site_xpos[ids.tip_2_site]
-    return math.dist((a[0], a[1], a[2]), (b[0], b[1], b[2]))
 
 
 class FiveBarGeometry:

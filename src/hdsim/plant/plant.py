@@ -12,14 +12,24 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import mujoco
 import numpy as np
+from numba import njit
 
 from hdsim.friction import FrictionModel, FrictionParams, make_friction
+from hdsim.friction.models import LUGRE, friction_level, lugre_torque
 from hdsim.params import ConfigError, bounded, positive
-from hdsim.plant.model import load_model, loop_gap
+from hdsim.plant.model import MJ_STEP, load_model
 from hdsim.plant.params import PlantParams
+
+# PlantArrays.par
+(DAC_LIMIT, DAC_LSB, AMP_GAIN, AMP_LIMIT, R0, KM, KB, VISCOUS, NOISE_A, NOISE_B, SIM_DT,
+ SUBSTEPS) = range(12)
+# PlantArrays.ids: qpos and dof of each rotor, actuators, the loop's sites, the payload body
+ROTOR_QPOS, ROTOR_DOF, ACTUATOR, TIP, TIP_2, END_EFFECTOR = 0, 2, 4, 6, 7, 8
+RHO_LIMIT = 0.5   # |ρ| bound that keeps R > 0
 
 
 @dataclass(frozen=True)
@@ -43,6 +53,30 @@ class SimParams:
         return int(round(self.ctrl_dt / self.sim_dt))
 
 
+class PlantArrays(NamedTuple):
+    """The plant as the compiled loop sees it: constants, MuJoCo's arrays (views into
+    the model and data, so writes reach MuJoCo) and the electrical state."""
+
+    par: np.ndarray              # see the index names above
+    ids: np.ndarray              # int64, see the index names above
+    handles: np.ndarray          # int64: the mjModel* and mjData* that mj_step takes
+    qpos: np.ndarray
+    qvel: np.ndarray
+    ctrl: np.ndarray
+    qfrc_applied: np.ndarray
+    gainprm: np.ndarray          # actuator_gainprm (nu, 10)
+    dof_damping: np.ndarray
+    dof_frictionloss: np.ndarray
+    body_mass: np.ndarray
+    site_xpos: np.ndarray
+    xpos: np.ndarray
+    warnings: np.ndarray         # int32: MuJoCo's warning counters
+    rho: np.ndarray              # (2,) brush-resistance deviation ρ
+    resistance_scale: np.ndarray  # (2,) a resistance-step fault changes it
+    v_applied: np.ndarray        # (2,) amplifier output, V
+    friction: tuple              # FrictionArrays
+
+
 class Plant:
     """Two harmonic-drive joints of the five-bar. ``step(u)`` advances one control period."""
 
@@ -53,20 +87,31 @@ class Plant:
         self.model.opt.timestep = sim.sim_dt
         self.data = mujoco.MjData(self.model)
         self.friction: FrictionModel = make_friction(friction, params.volt_to_torque)
-        p = params
-        self._dac_lsb = 2.0 * p.dac_limit / 2**p.dac_bits
-        self._noise_a = math.exp(-2.0 * math.pi * p.brush_noise_bandwidth * sim.ctrl_dt)
-        self._noise_b = p.brush_noise_std * math.sqrt(1.0 - self._noise_a**2)
+        p, m, d, ids = params, self.model, self.data, self.ids
+        noise_a = math.exp(-2.0 * math.pi * p.brush_noise_bandwidth * sim.ctrl_dt)
+        par = [p.dac_limit, 2.0 * p.dac_limit / 2**p.dac_bits, p.amplifier_gain,
+               p.amplifier_limit, p.resistance, p.torque_constant, p.back_emf_constant,
+               p.viscous_friction, noise_a, p.brush_noise_std * math.sqrt(1.0 - noise_a**2),
+               sim.sim_dt, sim.n_substeps]
+        index = [*ids.rotor_qpos, *ids.rotor_dof, *ids.actuator, ids.tip_site, ids.tip_2_site,
+                 m.body("end_effector").id]
+        self.arrays = PlantArrays(
+            np.array(par, float), np.array(index, np.int64),
+            np.array([m._address, d._address], np.int64), d.qpos, d.qvel, d.ctrl,
+            d.qfrc_applied, m.actuator_gainprm, m.dof_damping, m.dof_frictionloss, m.body_mass,
+            d.site_xpos, d.xpos, d.warning.number, np.zeros(2), np.ones(2), np.zeros(2),
+            self.friction.arrays)
 
     def reset(self, rng: np.random.Generator) -> None:
         mujoco.mj_resetData(self.model, self.data)
         mujoco.mj_forward(self.model, self.data)
         self.rng = rng
-        self.rho = self.params.brush_noise_std * rng.standard_normal(2)
-        self.resistance_scale = np.ones(2)      # a resistance-step fault changes it
+        a = self.arrays
+        a.rho[:] = self.params.brush_noise_std * rng.standard_normal(2)
+        a.resistance_scale[:] = 1.0
+        a.v_applied[:] = 0.0
         self.friction.reset(rng)
-        self.v_applied = np.zeros(2)
-        self._write_electrics()
+        write_electrics(a)
 
     # -- state -------------------------------------------------------------------------
     @property
@@ -83,53 +128,91 @@ class Plant:
 
     @property
     def resistance(self) -> np.ndarray:
-        return self.params.resistance * self.resistance_scale * (1.0 + self.rho)
+        return resistances(self.arrays)
 
     def loop_gap(self) -> float:
-        return loop_gap(self.data, self.ids)
+        return loop_gap(self.arrays)
 
     # -- input chain ---------------------------------------------------------------------
-    def _dac1(self, u: float) -> float:
-        lim, lsb = self.params.dac_limit, self._dac_lsb
-        return round(min(max(u, -lim), lim) / lsb) * lsb
-
-    def _amp1(self, v_dac: float) -> float:
-        p = self.params
-        return min(max(p.amplifier_gain * v_dac, -p.amplifier_limit), p.amplifier_limit)
-
     def dac(self, u: np.ndarray) -> np.ndarray:
         """DAC: clip to ±dac_limit and quantize to dac_bits (6.1)."""
-        return np.array([self._dac1(float(x)) for x in np.atleast_1d(u)])
+        return np.array([dac(self.arrays.par, float(x)) for x in np.atleast_1d(u)])
 
     def amplifier(self, v_dac: np.ndarray) -> np.ndarray:
         """Gain 3, saturating at ±22.76 V (6.1)."""
-        return np.array([self._amp1(float(x)) for x in np.atleast_1d(v_dac)])
-
-    def _write_electrics(self) -> None:
-        p, m, ids = self.params, self.model, self.ids
-        for j in range(2):
-            r = p.resistance * self.resistance_scale[j] * (1.0 + self.rho[j])
-            m.actuator_gainprm[ids.actuator[j], 0] = p.torque_constant / r          # eq (2): K_m/R
-            m.dof_damping[ids.rotor_dof[j]] = (p.viscous_friction
-                                               + p.torque_constant * p.back_emf_constant / r)
+        return np.array([amplifier(self.arrays.par, float(x)) for x in np.atleast_1d(v_dac)])
 
     def step(self, u_dac: np.ndarray) -> None:
         """Hold the DAC voltages u_dac (V) for one control period and integrate the physics."""
-        m, d, ids = self.model, self.data, self.ids
-        for j in range(2):
-            self.v_applied[j] = self._amp1(self._dac1(float(u_dac[j])))
-            d.ctrl[ids.actuator[j]] = self.v_applied[j]
-        self._write_electrics()
-        m.dof_frictionloss[ids.rotor_dof] = self.friction.frictionloss(self.q_motor,
-                                                                        self.v_motor)
-        if self.friction.per_substep:
-            for _ in range(self.sim.n_substeps):
-                d.qfrc_applied[ids.rotor_dof] = self.friction.substep_torque(
-                    self.q_motor, self.v_motor, self.sim.sim_dt)
-                mujoco.mj_step(m, d)
-        else:
-            mujoco.mj_step(m, d, nstep=self.sim.n_substeps)
-        # band-limited brush-resistance noise ρ (first-order, seeded), kept so R > 0
-        xi = self.rng.standard_normal(2)
-        for j in range(2):
-            self.rho[j] = min(max(self._noise_a * self.rho[j] + self._noise_b * xi[j], -0.5), 0.5)
+        plant_step(MJ_STEP, self.arrays, np.asarray(u_dac, float), self.rng)
+
+
+@njit(cache=True)
+def dac(par, u: float) -> float:
+    lim, lsb = par[DAC_LIMIT], par[DAC_LSB]
+    return round(min(max(u, -lim), lim) / lsb) * lsb
+
+
+@njit(cache=True)
+def amplifier(par, v_dac: float) -> float:
+    return min(max(par[AMP_GAIN] * v_dac, -par[AMP_LIMIT]), par[AMP_LIMIT])
+
+
+@njit(cache=True)
+def resistances(pl: PlantArrays) -> np.ndarray:
+    """R = R_0 · scale · (1 + ρ) of both motors, Ω (2.3)."""
+    return pl.par[R0] * pl.resistance_scale * (1.0 + pl.rho)
+
+
+@njit(cache=True)
+def write_electrics(pl: PlantArrays) -> None:
+    """Eq (2) in MuJoCo's elements: actuator gain K_m/R, rotor damping b + K_m K_b/R."""
+    p = pl.par
+    for j in range(2):
+        r = p[R0] * pl.resistance_scale[j] * (1.0 + pl.rho[j])
+        pl.gainprm[pl.ids[ACTUATOR + j], 0] = p[KM] / r                     # eq (2): K_m/R
+        pl.dof_damping[pl.ids[ROTOR_DOF + j]] = p[VISCOUS] + p[KM] * p[KB] / r
+
+
+@njit(cache=True)
+def _rotor_state(pl: PlantArrays, q, v) -> None:
+    for j in range(2):
+        q[j] = pl.qpos[pl.ids[ROTOR_QPOS + j]]
+        v[j] = pl.qvel[pl.ids[ROTOR_DOF + j]]
+
+
+@njit(cache=True)
+def plant_step(mj_step, pl: PlantArrays, u_dac, rng) -> None:
+    """Hold u_dac (V) over one control period: input chain, friction, MuJoCo substeps,
+    then the next brush-noise sample. ``mj_step`` is MuJoCo's C function (``MJ_STEP``)."""
+    p, ids = pl.par, pl.ids
+    for j in range(2):
+        pl.v_applied[j] = amplifier(p, dac(p, u_dac[j]))
+        pl.ctrl[ids[ACTUATOR + j]] = pl.v_applied[j]
+    write_electrics(pl)
+    q, v, level = np.empty(2), np.empty(2), np.empty(2)
+    _rotor_state(pl, q, v)
+    friction_level(pl.friction, q, v, level)
+    for j in range(2):
+        pl.dof_frictionloss[ids[ROTOR_DOF + j]] = level[j]
+    model, data = pl.handles[0], pl.handles[1]
+    for _ in range(int(p[SUBSTEPS])):
+        if pl.friction.kind == LUGRE:
+            _rotor_state(pl, q, v)
+            lugre_torque(pl.friction, q, v, p[SIM_DT], level)
+            for j in range(2):
+                pl.qfrc_applied[ids[ROTOR_DOF + j]] = level[j]
+        mj_step(model, data)
+    # band-limited brush-resistance noise ρ (first-order, seeded), kept so R > 0
+    xi = rng.standard_normal(2)
+    for j in range(2):
+        rho = p[NOISE_A] * pl.rho[j] + p[NOISE_B] * xi[j]
+        pl.rho[j] = min(max(rho, -RHO_LIMIT), RHO_LIMIT)
+
+
+@njit(cache=True)
+def loop_gap(pl: PlantArrays) -> float:
+    """Distance (m) between the two distal tips that the loop constraint joins, as of the
+    last kinematics MuJoCo computed (the start of the last substep)."""
+    a, b = pl.site_xpos[pl.ids[TIP]], pl.site_xpos[pl.ids[TIP_2]]
+    return math.sqrt((a[0] - b[0]) ** 2 + (a[1] - b[1]) ** 2 + (a[2] - b[2]) ** 2)

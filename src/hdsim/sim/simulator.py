@@ -1,8 +1,9 @@
 """The 1 kHz control loop over the plant: one controller per motor, ZOH, physics substeps.
 
-``simulate`` returns a ``Run`` holding the time series of SPEC section 6, the node events
-and periodic network snapshots. A non-finite state, a loop gap past tolerance or a MuJoCo
-warning stops the run at once; the run keeps what it had and says why.
+``simulate`` builds the parts, runs the compiled loop (``sim.loop.advance``) and returns a
+``Run`` holding the time series of SPEC section 6, the node events and periodic network
+snapshots. A non-finite state, a loop gap past tolerance or a MuJoCo warning stops the run
+at once; the run keeps what it had and says why.
 """
 
 from __future__ import annotations
@@ -18,10 +19,9 @@ from hdsim.config import Config
 from hdsim.controllers.reference import ReferenceModel
 from hdsim.plant import Encoder, Plant
 from hdsim.plant.faults import Faults
-from hdsim.plant.model import FiveBarGeometry
+from hdsim.plant.model import MJ_STEP, FiveBarGeometry
+from hdsim.sim.loop import DRAIN, ENDED, LOOP_GAP, NON_FINITE, SERIES, LogArrays, advance
 
-SERIES = ("e_counts", "u_V", "u_k_V", "u_a_V", "u_sl_V", "m", "n_nodes", "x_counts",
-          "x_m_counts", "q_m_rad", "v_est_rad_s", "v_true_rad_s", "resistance_ohm")
 SNAPSHOT_PERIOD_S = 0.1
 ESTIMATE_PERIOD_S = 1.0
 ARM_PERIOD_S = 0.05
@@ -75,64 +75,45 @@ def simulate(config: Config, controller: str) -> Run:
     faults.reset()
 
     steps = int(round(sim.duration / sim.ctrl_dt))
-    cpr = p.counts_per_rad
-    pitch = 1.0 / cpr
-    series = {name: np.zeros((steps, 2)) for name in SERIES}
-    t_s = np.arange(steps) * sim.ctrl_dt
-    gap = np.zeros(steps)
-    snapshots: list[dict] = []
-    snap_every = max(1, int(round(SNAPSHOT_PERIOD_S / sim.ctrl_dt)))
     networks = [c.network for c in ctrls]
     has_net = networks[0] is not None
-    u = np.zeros(2)
-    diverged = None
-    done = steps
-    arm_ids = [plant.model.body(b).id for b in ARM_BODIES]
-    arm_every = max(1, int(round(ARM_PERIOD_S / sim.ctrl_dt)))
-    arm_t, arm_xyz = [], []
-    for k in range(steps):
-        t = k * sim.ctrl_dt
-        q_true = plant.q_motor.copy()
-        count, vel = faults.sense(t, *encoder.read(q_true, t))
-        for j in range(2):
-            ref = refs[j].sample(t)
-            c = ctrls[j]
-            u[j] = c(t, float(count[j]) * pitch, float(vel[j]), ref)
-            series["e_counts"][k, j] = count[j] - ref[0] * cpr
-            series["x_m_counts"][k, j] = ref[0] * cpr
-            series["u_k_V"][k, j], series["u_a_V"][k, j] = c.u_k, c.u_a
-            series["u_sl_V"][k, j], series["m"][k, j] = c.u_sl, c.m
-            series["n_nodes"][k, j] = networks[j].n_active if has_net else 0
-        series["u_V"][k] = u
-        series["x_counts"][k] = count
-        series["q_m_rad"][k] = q_true
-        series["v_est_rad_s"][k] = vel
-        series["v_true_rad_s"][k] = plant.v_motor
-        series["resistance_ohm"][k] = plant.resistance
-        if has_net and k % snap_every == 0:
-            snapshots.append({"t_s": t, "active": np.stack([n.active for n in networks]),
-                              "weights": np.stack([n.weights for n in networks]),
-                              "c0": np.array([n.c0 for n in networks])})
-        faults.change_plant(t, plant)
-        plant.step(faults.actuate(t, u))
-        gap[k] = plant.loop_gap()
-        if k % arm_every == 0:
-            arm_t.append(t + sim.ctrl_dt)
-            arm_xyz.append(plant.data.xpos[arm_ids].copy())
-        reason = _divergence(plant, gap[k], sim.max_loop_gap, u, ctrls)
-        if reason is not None:
-            diverged = f"t = {t + sim.ctrl_dt:.3f} s: {reason}"
-            done = k if reason.startswith("non-finite") else k + 1  # keep finite samples only
-            break
+    n = networks[0].n if has_net else 0
+    every = np.array([max(1, int(round(period / sim.ctrl_dt)))
+                      for period in (SNAPSHOT_PERIOD_S, ARM_PERIOD_S)], np.int64)
+    snaps, frames = (steps - 1) // every[0] + 1, (steps - 1) // every[1] + 1
+    log = LogArrays(np.zeros((len(SERIES), steps, 2)), np.zeros(steps), every,
+                    np.zeros((snaps, 2)), np.zeros((snaps, 2, n)), np.zeros((snaps, 2, n), bool),
+                    np.array([plant.model.body(b).id for b in ARM_BODIES], np.int64),
+                    np.zeros((frames, len(ARM_BODIES), 3)), np.zeros(2, np.int64))
+    k, status = 0, DRAIN
+    while status == DRAIN:
+        k, status, detail = advance(
+            MJ_STEP, k, steps, sim.ctrl_dt, p.counts_per_rad, sim.max_loop_gap, plant.arrays,
+            encoder.arrays, faults.arrays, tuple(r.coef for r in refs),
+            tuple(r.state for r in refs), tuple(c.arrays for c in ctrls), log, rng)
+        for net in networks if has_net else ():
+            net.drain()
+    diverged, done = None, k
+    if status != ENDED:
+        diverged = f"t = {(k - 1) * sim.ctrl_dt + sim.ctrl_dt:.3f} s: " + _reason(
+            status, detail, log.gap[k - 1], sim.max_loop_gap)
+        done = k - 1 if status == NON_FINITE else k     # keep finite samples only
 
-    run = Run(controller=controller, seed=sim.seed, config=config, t_s=t_s[:done],
-              series={n: a[:done] for n, a in series.items()}, loop_gap_m=gap[:done],
-              events=[n.events if n else [] for n in networks],
-              snapshots=snapshots, diverged=diverged, arm_t_s=np.array(arm_t),
-              arm_xyz_m=np.array(arm_xyz).reshape(-1, len(ARM_BODIES), 3))
-    frames = (np.array(arm_t) / sim.ctrl_dt).round().astype(int) - 1
-    reference_link = series["x_m_counts"][frames] / (cpr * p.gear_ratio)     # q_l = q_m/N
-    run.reference_tip_m = FiveBarGeometry(plant.model, plant.ids).tip(reference_link)
+    n_snaps, n_frames = log.counts
+    snapshots = [{"t_s": i * every[0] * sim.ctrl_dt, "active": log.snap_active[i],
+                  "weights": log.snap_weights[i], "c0": log.snap_c0[i]}
+                 for i in range(n_snaps)] if has_net else []
+    arm_t = (np.arange(n_frames) * every[1]) * sim.ctrl_dt + sim.ctrl_dt
+    run = Run(controller=controller, seed=sim.seed, config=config,
+              t_s=np.arange(done) * sim.ctrl_dt,
+              series={name: log.series[i, :done] for i, name in enumerate(SERIES)},
+              loop_gap_m=log.gap[:done], events=[n.events if n else [] for n in networks],
+              snapshots=snapshots, diverged=diverged, arm_t_s=arm_t,
+              arm_xyz_m=log.arm_xyz[:n_frames])
+    cpr = p.counts_per_rad
+    frame_samples = (arm_t / sim.ctrl_dt).round().astype(int) - 1
+    reference_link = log.series[SERIES.index("x_m_counts"), frame_samples] / (cpr * p.gear_ratio)
+    run.reference_tip_m = FiveBarGeometry(plant.model, plant.ids).tip(reference_link)  # q_l = q_m/N
     if has_net:
         basis = networks[0].basis
         run.node_position_deg = basis.position_deg
@@ -141,23 +122,16 @@ def simulate(config: Config, controller: str) -> Run:
         run.final_estimates = [{"q_rad": grid, "f_hat_V": n.estimate(grid),
                                 "f_true_V": plant.friction.profile(grid)} for n in networks]
         psi = basis.evaluate(grid)                                   # (grid, nodes)
-        every = max(1, int(round(ESTIMATE_PERIOD_S / SNAPSHOT_PERIOD_S)))
-        kept = snapshots[::every]
+        kept = snapshots[::max(1, int(round(ESTIMATE_PERIOD_S / SNAPSHOT_PERIOD_S)))]
         run.estimate_t_s = np.array([sn["t_s"] for sn in kept])
         run.estimate_V = np.array([[sn["c0"][j] + psi @ (sn["weights"][j] * sn["active"][j])
                                     for j in range(2)] for sn in kept])  # eq (9) on the grid
     return run
 
 
-def _divergence(plant: Plant, gap: float, max_gap: float, u: np.ndarray, ctrls) -> str | None:
-    d = plant.data
-    parts = sum(c.u_k + c.u_a + c.u_sl for c in ctrls)
-    if not math.isfinite(float(d.qpos.sum() + d.qvel.sum() + u[0] + u[1] + parts)):
-        return "non-finite state, input or controller output"  # NaN and inf spread through sums
-    if gap > max_gap:
+def _reason(status: int, detail: int, gap: float, max_gap: float) -> str:
+    if status == NON_FINITE:
+        return "non-finite state, input or controller output"
+    if status == LOOP_GAP:
         return f"loop gap {gap * 1e3:.3f} mm exceeds {max_gap * 1e3:.3f} mm"
-    warnings = d.warning.number
-    if warnings.any():
-        which = int(np.argmax(warnings > 0))
-        return f"MuJoCo warning {mujoco.mjtWarning(which).name}"
-    return None
+    return f"MuJoCo warning {mujoco.mjtWarning(detail).name}"

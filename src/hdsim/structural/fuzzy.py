@@ -48,11 +48,6 @@ def small_large(x, ab: tuple[float, float]) -> np.ndarray:
     return np.stack([small, 1.0 - small], axis=-1)
 
 
-def round_half_away(x: np.ndarray) -> np.ndarray:
-    """Round(x): the closest integer, halves away from zero."""
-    return np.sign(x) * np.floor(np.abs(x) + 0.5)
-
-
 @njit(cache=True)
 def _falling1(x: float, a: float, b: float) -> float:
     if b <= a:
@@ -124,7 +119,7 @@ def _infer_many(table, small_t, mu_row, mu_col, universe, output_mf, out) -> Non
 
 
 @njit(cache=True)
-def _infer_crisp(table, elapsed, row_x, col_x, t_ab, row_abc, col_ab, universe, output_mf):
+def infer_crisp(table, elapsed, row_x, col_x, t_ab, row_abc, col_ab, universe, output_mf):
     """Fuzzify (t − t_α, row input, column input) and infer: the whole of FA1 in one call."""
     row = np.empty(3)
     col = np.empty(3)
@@ -159,13 +154,6 @@ class Mamdani:
                     np.ascontiguousarray(np.broadcast_to(mu_col, shape + (3,)).reshape(-1, 3)),
                     self.universe, self.output_mf, out)
         return out.reshape(shape)
-
-    def crisp(self, elapsed: float, row_x: float, col_x: float, t_ab: np.ndarray,
-              row_abc: np.ndarray, col_ab: np.ndarray) -> float:
-        """Fuzzify crisp inputs with the membership functions of this module and infer
-        (the parameters as float arrays)."""
-        return _infer_crisp(self.table, elapsed, row_x, col_x, t_ab, row_abc, col_ab,
-                            self.universe, self.output_mf)
 
 
 @njit(cache=True)

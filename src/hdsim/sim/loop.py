@@ -1,0 +1,121 @@
+"""The compiled control loop: samples k0… of a run in one call, MuJoCo stepped from inside.
+
+Per 1 ms sample (6.2.4): encoder, faults on the reading, reference model and controller of
+each motor, logging, faults on the plant and the command, ZOH input chain and physics
+substeps, then the divergence checks. ``advance`` returns when the run ends, when it
+diverges, or when a network's event buffer needs emptying by the caller.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import NamedTuple
+
+import numpy as np
+from numba import njit
+
+from hdsim.controllers.base import U_A, U_K, U_SL, M
+from hdsim.controllers.kernel import controller_step
+from hdsim.controllers.network import EVENT_BUFFER
+from hdsim.controllers.reference import reference_sample
+from hdsim.plant.encoder import encoder_read
+from hdsim.plant.faults import faults_actuate, faults_change_plant, faults_sense
+from hdsim.plant.plant import ROTOR_DOF, ROTOR_QPOS, loop_gap, plant_step, resistances
+
+SERIES = ("e_counts", "u_V", "u_k_V", "u_a_V", "u_sl_V", "m", "n_nodes", "x_counts",
+          "x_m_counts", "q_m_rad", "v_est_rad_s", "v_true_rad_s", "resistance_ohm")
+(E_COUNTS, U_V, U_K_V, U_A_V, U_SL_V, M_SWITCH, N_NODES, X_COUNTS, X_M_COUNTS, Q_M_RAD, V_EST,
+ V_TRUE, RESISTANCE) = range(len(SERIES))
+RUNNING, ENDED, DRAIN, NON_FINITE, LOOP_GAP, MUJOCO_WARNING = range(6)   # advance's status
+
+
+class LogArrays(NamedTuple):
+    """What a run records, preallocated for its whole length."""
+
+    series: np.ndarray         # (len(SERIES), steps, 2)
+    gap: np.ndarray            # (steps,) loop gap, m
+    every: np.ndarray          # int64: samples per snapshot, per arm frame
+    snap_c0: np.ndarray        # (snapshots, 2) Ĉ_0, V
+    snap_weights: np.ndarray   # (snapshots, 2, n) Ĉ_i, V
+    snap_active: np.ndarray    # (snapshots, 2, n) α_i
+    arm_ids: np.ndarray        # int64: the bodies of the arm's polyline
+    arm_xyz: np.ndarray        # (frames, bodies, 3) m
+    counts: np.ndarray         # int64: snapshots taken, arm frames taken
+
+
+@njit(cache=True)
+def advance(mj_step, k, steps, dt, counts_per_rad, max_gap, plant, encoder, faults, ref_coef,
+            ref_state, ctrls, log, rng):
+    """Run samples k, k+1, … < steps. Returns (next k, status, detail): status ENDED,
+    DRAIN (empty the event buffers, then call again), or why the run diverged at sample
+    next k − 1 (detail: MuJoCo's warning index)."""
+    pitch = 1.0 / counts_per_rad
+    count = np.empty(2, np.int64)
+    vel, q, u, u_plant = np.empty(2), np.empty(2), np.empty(2), np.empty(2)
+    s = log.series
+    while k < steps:
+        for j in range(2):
+            if ctrls[j].net.n_events[0] > EVENT_BUFFER:
+                return k, DRAIN, 0
+        t = k * dt
+        for j in range(2):
+            q[j] = plant.qpos[plant.ids[ROTOR_QPOS + j]]
+        encoder_read(encoder, q, t, count, vel)
+        faults_sense(faults, t, count, vel)
+        r = resistances(plant)
+        for j in range(2):
+            x_m, v_m, a_m = reference_sample(ref_coef[j], ref_state[j], t)
+            c = ctrls[j]
+            u[j] = controller_step(c, t, float(count[j]) * pitch, vel[j], x_m, v_m, a_m)
+            s[E_COUNTS, k, j] = count[j] - x_m * counts_per_rad
+            s[X_M_COUNTS, k, j] = x_m * counts_per_rad
+            s[U_K_V, k, j], s[U_A_V, k, j] = c.state[U_K], c.state[U_A]
+            s[U_SL_V, k, j], s[M_SWITCH, k, j] = c.state[U_SL], c.state[M]
+            s[N_NODES, k, j] = np.count_nonzero(c.net.active)
+            s[U_V, k, j] = u[j]
+            s[X_COUNTS, k, j] = count[j]
+            s[Q_M_RAD, k, j] = q[j]
+            s[V_EST, k, j] = vel[j]
+            s[V_TRUE, k, j] = plant.qvel[plant.ids[ROTOR_DOF + j]]
+            s[RESISTANCE, k, j] = r[j]
+        if log.snap_weights.shape[2] and k % log.every[0] == 0:
+            n = log.counts[0]
+            for j in range(2):
+                log.snap_c0[n, j] = ctrls[j].net.c0[0]
+                log.snap_weights[n, j] = ctrls[j].net.weights
+                log.snap_active[n, j] = ctrls[j].net.active
+            log.counts[0] = n + 1
+        faults_change_plant(faults, t, plant)
+        u_plant[:] = u
+        faults_actuate(faults, t, u_plant)
+        plant_step(mj_step, plant, u_plant, rng)
+        log.gap[k] = loop_gap(plant)
+        if k % log.every[1] == 0:
+            n = log.counts[1]
+            for b in range(log.arm_ids.shape[0]):
+                log.arm_xyz[n, b] = plant.xpos[log.arm_ids[b]]
+            log.counts[1] = n + 1
+        k += 1
+        status, detail = _divergence(plant, log.gap[k - 1], max_gap, u, ctrls)
+        if status != RUNNING:
+            return k, status, detail
+    return k, ENDED, 0
+
+
+@njit(cache=True)
+def _divergence(plant, gap, max_gap, u, ctrls):
+    total = u[0] + u[1]                       # NaN and inf spread through sums
+    for i in range(plant.qpos.shape[0]):
+        total += plant.qpos[i]
+    for i in range(plant.qvel.shape[0]):
+        total += plant.qvel[i]
+    for j in range(2):
+        total += ctrls[j].state[U_K] + ctrls[j].state[U_A] + ctrls[j].state[U_SL]
+    if not math.isfinite(total):
+        return NON_FINITE, 0
+    if gap > max_gap:
+        return LOOP_GAP, 0
+    for i in range(plant.warnings.shape[0]):
+        if plant.warnings[i] > 0:
+            return MUJOCO_WARNING, i
+    return RUNNING, 0
