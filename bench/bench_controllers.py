@@ -49,16 +49,19 @@ def build(kind: str, rule: str, nodes: int) -> AdaptiveController:
 
 
 @njit(cache=True)
-def _drive(c, x, v: float) -> None:
-    """The controller on a shaft turning at v rad/s, 0.002 rad behind the reference."""
+def _drive(c, x, v: float, k0: int = 0) -> None:
+    """Samples k0, k0 + 1, … of the controller on a shaft at x (rad) turning at v (rad/s),
+    0.002 rad behind the reference."""
     for k in range(x.shape[0]):
-        controller_step(c, k * DT, x[k], v, x[k] - 0.002, v, 0.0)
+        controller_step(c, (k0 + k) * DT, x[k], v, x[k] - 0.002, v, 0.0)
         c.net.n_events[0] = 0          # the simulator's loop empties the buffer likewise
 
 
-def time_controller(ctrl: AdaptiveController, samples: int) -> float:
+def time_controller(kind: str, rule: str, nodes: int, samples: int) -> float:
+    """µs per sample over ``samples`` samples from t = 0 of a freshly built controller."""
     x = np.cumsum(np.full(samples, 8.7 * DT))
-    _drive(ctrl.arrays, x[:1], 8.7)    # compiled (or loaded from numba's cache) first
+    _drive(build(kind, rule, nodes).arrays, x[:1], 8.7)  # compiled or loaded from the cache
+    ctrl = build(kind, rule, nodes)
     start = time.perf_counter()
     _drive(ctrl.arrays, x, 8.7)
     return (time.perf_counter() - start) / samples * 1e6
@@ -80,9 +83,9 @@ def main() -> None:
                              ("sanner-wavelet", "wavelet", "sanner")):
         cells = []
         for n in SIZES:
-            ctrl = build(kind, rule, n)
-            active = ctrl.network.n_active if rule != "sanner" else ctrl.network.n
-            times = [time_controller(ctrl, args.samples) for _ in range(args.repeats)]
+            net = build(kind, rule, n).network
+            active = net.n_active if rule != "sanner" else net.n
+            times = [time_controller(kind, rule, n, args.samples) for _ in range(args.repeats)]
             cells.append(f"{statistics.median(times):.1f} ({active})")
         print(f"| {name} | " + " | ".join(cells) + " |")
 

@@ -16,12 +16,11 @@ import logging
 import pickle
 import sys
 from dataclasses import dataclass
-from functools import lru_cache
 from pathlib import Path
 
 from tqdm import tqdm
 
-from hdsim import MODEL_PATH, REPO_ROOT
+from hdsim import code_fingerprint
 from hdsim.config import Config
 from hdsim.sim.io import atomic_write, write_run, write_text
 from hdsim.sim.metrics import motor_metrics
@@ -41,15 +40,6 @@ class Result:
     metrics: list[dict]    # motor_metrics of motors 1 and 2
     run: Run | None        # the Run when the job asked to keep it
     cached: bool
-
-
-@lru_cache(maxsize=1)
-def code_fingerprint() -> str:
-    """Hash of hdsim's source and the model file: a change of code invalidates the cache."""
-    h = hashlib.sha256()
-    for path in sorted((REPO_ROOT / "src" / "hdsim").rglob("*.py")) + [MODEL_PATH]:
-        h.update(path.read_bytes())
-    return h.hexdigest()
 
 
 def job_key(job: Job) -> str:

@@ -157,6 +157,22 @@ class Mamdani:
 
 
 @njit(cache=True)
+def _may_fire(table, output: int, row_x: float, row_abc, col_x: float, col_ab) -> bool:
+    """False only if no rule of ``table`` with this output can have a strength > 0: each
+    set is checked against a closed interval that contains where it is positive (no
+    arithmetic, so the skip never changes a result)."""
+    a, b, c = row_abc[0], row_abc[1], row_abc[2]
+    row = (row_x <= max(a, b), min(a, b) <= row_x <= max(b, c), row_x >= b)  # S, M, L
+    na, nb = col_ab[0], col_ab[1]
+    col = (col_x <= max(-na, 0.0), min(-nb, 0.0) <= col_x <= max(nb, 0.0), col_x >= 0.0)  # N Z P
+    for r in range(3):
+        for k in range(3):
+            if table[r, k] == output and row[r] and col[k]:
+                return True
+    return False
+
+
+@njit(cache=True)
 def fa2_flips(t, dt, weights, candidate, active, c_star, omega_integral, t_node, filter_gain,
               threshold, t_ab, omega_abc, nu_ab, table, universe, output_mf, flips) -> int:
     """FA2 (eq 50, table 4) for every entered node: advance C_i* and ω_i, infer Δα_i where
@@ -174,8 +190,12 @@ def fa2_flips(t, dt, weights, candidate, active, c_star, omega_integral, t_node,
         since = t - t_node[i]
         if since <= t_ab[0]:                                   # Small^t is 1: Δα_i = 0
             continue
-        _sml1(omega_integral[i] / since, omega_abc, row)       # ω_i
-        _nzp1(abs(c) - threshold, nu_ab, col)                  # ν_i
+        omega, nu = omega_integral[i] / since, abs(c) - threshold   # ω_i, ν_i (eq 50)
+        # an active node flips only on a −1 rule, a removed one only on a +1 rule
+        if not _may_fire(table, -1 if active[i] else 1, omega, omega_abc, nu, nu_ab):
+            continue
+        _sml1(omega, omega_abc, row)
+        _nzp1(nu, nu_ab, col)
         _strengths(table, _falling1(since, t_ab[0], t_ab[1]), row, col, w)
         if active[i] and w[0] == 0.0:      # no −1 rule fires: the output cannot be < 0
             continue

@@ -44,7 +44,7 @@ def node_counts(runs: dict[str, Run], path: Path) -> None:
             ax.plot(run.t_s, run.series["n_nodes"][:, MOTOR], lw=0.8, label=name)
     ax.set_xlabel("t (s)")
     ax.set_ylabel("active nodes")
-    ax.legend(fontsize=8)
+    ax.legend(fontsize=8, loc="upper right")   # "best" searches every point: seconds per figure
     fig.tight_layout()
     _save(fig, path)
 
@@ -52,11 +52,13 @@ def node_counts(runs: dict[str, Run], path: Path) -> None:
 def node_positions(run: Run, name: str, path: Path) -> None:
     """Figure 17: where nodes are over time."""
     fig, ax = plt.subplots(figsize=(9, 3.5))
-    pos = run.node_position_deg
-    for sn in run.snapshots[::5]:
-        act = sn["active"][MOTOR]
-        ax.scatter(np.full(act.sum(), sn["t_s"]), pos[act], s=1.5, c=run.node_level[act],
-                   cmap="viridis", vmin=0, vmax=max(1, run.node_level.max()))
+    pos, level = run.node_position_deg, run.node_level
+    kept = run.snapshots[::5]
+    act = [sn["active"][MOTOR] for sn in kept]
+    t = np.concatenate([np.full(a.sum(), sn["t_s"]) for a, sn in zip(act, kept, strict=True)])
+    ax.scatter(t, np.concatenate([pos[a] for a in act]), s=1.5,
+               c=np.concatenate([level[a] for a in act]), cmap="viridis", vmin=0,
+               vmax=max(1, level.max()))
     ax.set_xlabel("t (s)")
     ax.set_ylabel("node position (deg)")
     ax.set_ylim(0, 360)
@@ -90,7 +92,7 @@ def input_parts(run: Run, name: str, path: Path) -> None:
     ax.plot(run.t_s, s["u_k_V"][:, MOTOR], ":", lw=0.6, label="u_k")
     ax.set_xlabel("t (s)")
     ax.set_ylabel("V")
-    ax.legend(fontsize=8)
+    ax.legend(fontsize=8, loc="upper right")
     ax.set_title(f"{name}: parts of u", fontsize=9)
     fig.tight_layout()
     _save(fig, path)
@@ -114,7 +116,7 @@ def learned_friction(runs: dict[str, Run], path: Path) -> None:
     if with_net:  # an estimate far off the scale of f_p is cut, not allowed to hide f_p
         true = next(iter(with_net.values())).final_estimates[MOTOR]["f_true_V"]
         ax.set_ylim(-0.5 * true.max(), 2.0 * true.max())
-    ax.legend(fontsize=8)
+    ax.legend(fontsize=8, loc="upper right")   # "best" searches every point: seconds per figure
     fig.tight_layout()
     _save(fig, path)
 
