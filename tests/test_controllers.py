@@ -195,3 +195,35 @@ def test_every_controller_gives_finite_bounded_volts_and_resets():
         ctrl.reset(np.random.default_rng(0))
         again = [ctrl(k * 1e-3, 0.001 * k, 1.0, (0.0, 0.0, 0.0)) for k in range(50)]
         assert first == again, name
+
+
+@pytest.mark.parametrize("name", ["fuzzy-wavelet", "pi", "sanner-wavelet"])
+def test_compiled_loop_equals_the_parts_called_from_python(name):
+    """simulate's compiled loop gives the same bits as the plant, encoder, reference models
+    and controllers driven one call at a time from Python (the wiring of the loop)."""
+    from hdsim.plant import Encoder, Plant
+
+    cfg = config(sim={"duration": 0.5})
+    run = simulate(cfg, name)
+    sim, p = cfg.sim, cfg.plant
+    rng = np.random.default_rng(sim.seed)
+    plant = Plant(p, cfg.friction, sim)
+    plant.reset(rng)
+    ctrls = [make_controller(name, cfg, motor) for motor in (1, 2)]
+    for c in ctrls:
+        c.reset(rng)
+    refs = [ReferenceModel(cfg.reference, sim.ctrl_dt, p.encoder_counts, s) for s in (1.0, -1.0)]
+    enc = Encoder(p.encoder_counts, sim.ctrl_dt, p.velocity_switch_counts, p.velocity_timeout)
+    enc.reset(plant.q_motor.copy())
+    pitch = 1.0 / p.counts_per_rad                     # rad per count, as the loop has it
+    u, q = np.zeros((len(run.t_s), 2)), np.zeros((len(run.t_s), 2))
+    for k, t in enumerate(run.t_s):
+        q[k] = plant.q_motor
+        count, vel = enc.read(q[k], t)
+        for j in range(2):
+            u[k, j] = ctrls[j](t, float(count[j]) * pitch, float(vel[j]), refs[j].sample(t))
+        plant.step(u[k])
+    assert np.array_equal(u, run.series["u_V"])
+    assert np.array_equal(q, run.series["q_m_rad"])
+    if ctrls[0].network is not None:
+        assert ctrls[0].network.events == run.events[0]

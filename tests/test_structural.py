@@ -13,6 +13,10 @@ from hdsim.structural.fuzzy import (
     TABLE_1,
     TABLE_4,
     Mamdani,
+    _may_fire,
+    _nzp1,
+    _sml1,
+    _strengths,
     negative_zero_positive,
     small_large,
     small_medium_large,
@@ -193,3 +197,28 @@ def test_sanner_keeps_above_threshold_or_growing():
     rule.step(0.002, 0.0, net)
     assert net.active[0] and not net.active[1] and net.active[2] and not net.active[3]
     assert all(net.candidate)                     # every node of the grid adapts
+
+
+@pytest.mark.parametrize("params", [P, REACHABLE_NU])
+def test_fa2_skips_a_node_only_when_no_rule_of_its_flip_can_fire(params):
+    """The support check before FA2's inference is exact: wherever it skips, the strength of
+    the flip's output set (−1 for an active node, +1 for a removed one) is exactly 0. Inputs
+    at random and on every corner of the sets."""
+    rng = np.random.default_rng(3)
+    om, nu = np.asarray(params.omega), np.asarray(params.nu)
+    corners_w = np.concatenate([om, om + 1e-12, om - 1e-12, [0.0]])
+    corners_n = np.concatenate([[-nu[0], -nu[1], 0.0, nu[0], nu[1]], [-1e-12, 1e-12]])
+    omegas = np.concatenate([rng.uniform(-0.05, 0.3, 400), np.repeat(corners_w, len(corners_n))])
+    nus = np.concatenate([rng.uniform(-0.2, 0.2, 400), np.tile(corners_n, len(corners_w))])
+    table = np.asarray(TABLE_4, np.int64)
+    row, col, w = np.empty(3), np.empty(3), np.empty(3)
+    skipped = 0
+    for omega, n_ in zip(omegas, nus, strict=True):
+        _sml1(omega, om, row)
+        _nzp1(n_, nu, col)
+        _strengths(table, 0.0, row, col, w)           # Large^t = 1: every rule may fire
+        for output in (-1, 1):
+            if not _may_fire(table, output, omega, om, n_, nu):
+                skipped += 1
+                assert w[output + 1] == 0.0, (omega, n_, output, w)
+    assert skipped > 100                               # the check does skip
