@@ -201,20 +201,12 @@ def test_every_controller_gives_finite_bounded_volts_and_resets():
 def test_compiled_loop_equals_the_parts_called_from_python(name):
     """simulate's compiled loop gives the same bits as the plant, encoder, reference models
     and controllers driven one call at a time from Python (the wiring of the loop)."""
-    from hdsim.plant import Encoder, Plant
+    from hdsim.sim.simulator import build
 
     cfg = config(sim={"duration": 0.5})
     run = simulate(cfg, name)
-    sim, p = cfg.sim, cfg.plant
-    rng = np.random.default_rng(sim.seed)
-    plant = Plant(p, cfg.friction, sim)
-    plant.reset(rng)
-    ctrls = [make_controller(name, cfg, motor) for motor in (1, 2)]
-    for c in ctrls:
-        c.reset(rng)
-    refs = [ReferenceModel(cfg.reference, sim.ctrl_dt, p.encoder_counts, s) for s in (1.0, -1.0)]
-    enc = Encoder(p.encoder_counts, sim.ctrl_dt, p.velocity_switch_counts, p.velocity_timeout)
-    enc.reset(plant.q_motor.copy())
+    parts = build(cfg, name)
+    plant, ctrls, refs, enc, p = parts.plant, parts.ctrls, parts.refs, parts.encoder, cfg.plant
     pitch = 1.0 / p.counts_per_rad                     # rad per count, as the loop has it
     u, q = np.zeros((len(run.t_s), 2)), np.zeros((len(run.t_s), 2))
     for k, t in enumerate(run.t_s):

@@ -36,9 +36,6 @@ class AdaptiveParams:
     u_limit: float = positive(10.0)     # V, the DAC range: commands beyond it are clipped
 
 
-__all__ = ["AdaptiveController", "AdaptiveParams", "adaptive_step", "projection"]
-
-
 class AdaptiveController(Controller):
     """u = m(u_k + u_a) + (1−m)u_sl (eq 24) with f̂_p from a network (eq 9).
 

@@ -16,6 +16,7 @@ import numpy as np
 
 from hdsim.catalog import make_controller
 from hdsim.config import Config
+from hdsim.controllers.base import Controller
 from hdsim.controllers.reference import ReferenceModel
 from hdsim.plant import Encoder, Plant
 from hdsim.plant.faults import Faults
@@ -57,8 +58,19 @@ def _estimate_grid(points: int = 360) -> np.ndarray:
     return np.linspace(0.0, 2.0 * math.pi, points, endpoint=False)
 
 
-def simulate(config: Config, controller: str) -> Run:
-    """Run ``controller`` on both motors for config.sim.duration seconds."""
+@dataclass
+class Parts:
+    """Everything a run steps, reset and seeded, in the order the loop uses the one rng."""
+
+    rng: np.random.Generator
+    plant: Plant
+    ctrls: list[Controller]                 # motors 1 and 2
+    refs: list[ReferenceModel]
+    encoder: Encoder
+    faults: Faults
+
+
+def build(config: Config, controller: str) -> Parts:
     sim, p = config.sim, config.plant
     rng = np.random.default_rng(sim.seed)
     plant = Plant(p, config.friction, sim)
@@ -73,7 +85,14 @@ def simulate(config: Config, controller: str) -> Run:
     encoder.reset(plant.q_motor.copy())
     faults = Faults(config.faults)
     faults.reset()
+    return Parts(rng, plant, ctrls, refs, encoder, faults)
 
+
+def simulate(config: Config, controller: str) -> Run:
+    """Run ``controller`` on both motors for config.sim.duration seconds."""
+    sim, p = config.sim, config.plant
+    parts = build(config, controller)
+    rng, plant, ctrls, refs = parts.rng, parts.plant, parts.ctrls, parts.refs
     steps = int(round(sim.duration / sim.ctrl_dt))
     networks = [c.network for c in ctrls]
     has_net = networks[0] is not None
@@ -89,7 +108,7 @@ def simulate(config: Config, controller: str) -> Run:
     while status == DRAIN:
         k, status, detail = advance(
             MJ_STEP, k, steps, sim.ctrl_dt, p.counts_per_rad, sim.max_loop_gap, plant.arrays,
-            encoder.arrays, faults.arrays, tuple(r.coef for r in refs),
+            parts.encoder.arrays, parts.faults.arrays, tuple(r.coef for r in refs),
             tuple(r.state for r in refs), tuple(c.arrays for c in ctrls), log, rng)
         for net in networks if has_net else ():
             net.drain()
