@@ -23,7 +23,8 @@ EVENT_FIELDS = ("t_s", "node", "change", "position_deg", "level", "reason")
 REASONS = ("static", "FA1 add", "FA1 remove last added", "FA2 bring back", "FA2 remove",
            "Sanner keep", "Sanner drop")
 STATIC, FA1_ADD, FA1_REMOVE, FA2_BACK, FA2_REMOVE, SANNER_KEEP, SANNER_DROP = range(len(REASONS))
-EVENT_BUFFER = 4096   # rows of the compiled event buffer beyond one sample's worst case
+EVENT_BUFFER = 4096   # rows of the event buffer beyond one sample's worst case (n + 1 rows):
+#                       the loop returns for the buffer to be emptied once it holds more
 
 
 class NetworkArrays(NamedTuple):
@@ -116,14 +117,17 @@ class Network:
     def enter(self, i: int, t: float, reason: str) -> None:
         """Add node i with Ĉ_i = 0 (5.1)."""
         enter(self.arrays, i, t, REASONS.index(reason))
+        self.drain()
 
     def retire(self, i: int, t: float, reason: str) -> None:
         """Return node i to the queue: it leaves and its weight stops adapting."""
         retire(self.arrays, i, t, REASONS.index(reason))
+        self.drain()
 
     def set_active(self, i: int, on: bool, t: float, reason: str) -> None:
         """α_i ← on for an entered node, logging the change."""
         set_active(self.arrays, i, on, t, REASONS.index(reason))
+        self.drain()
 
 
 @njit(cache=True)

@@ -82,7 +82,7 @@ def rule_arrays(kind: int, n: int, par=(), sets=((0.0, 0.0), (0.0, 0.0, 0.0), (0
     universe, output_mf = (engine.universe, engine.output_mf) if engine else (np.zeros(0),
                                                                               np.zeros((3, 0)))
     return RuleArrays(
-        kind, np.array([*par, *np.zeros(7 - len(par))], float), np.zeros(3),
+        kind, np.array([*par, *np.zeros(FA2_ON + 1 - len(par))], float), np.zeros(3),
         np.zeros(2, np.int64), np.zeros(n, np.int64), np.zeros(n), np.zeros(n), np.zeros(n),
         np.zeros(n), np.zeros(n, np.int64), tuple(np.array(v, float) for v in sets[:3]),
         tuple(np.array(v, float) for v in sets[3:]), np.asarray(TABLE_1, np.int64),
