@@ -17,6 +17,12 @@ HISTOGRAM_TIMES_S = (0, 20, 40, 60, 80, 100)
 MOTOR = 0  # figures show motor 1, as the thesis shows one joint
 
 
+def _legend(ax) -> None:
+    """Outside the axes, right: it hides no data, and matplotlib's "best" place would
+    search every one of 120 000 points (seconds per figure)."""
+    ax.legend(fontsize=8, loc="upper left", bbox_to_anchor=(1.01, 1.0))
+
+
 def _save(fig, path: Path) -> None:
     atomic_write(path, lambda p: fig.savefig(p, format="png", dpi=110))
     plt.close(fig)
@@ -44,7 +50,7 @@ def node_counts(runs: dict[str, Run], path: Path) -> None:
             ax.plot(run.t_s, run.series["n_nodes"][:, MOTOR], lw=0.8, label=name)
     ax.set_xlabel("t (s)")
     ax.set_ylabel("active nodes")
-    ax.legend(fontsize=8, loc="upper right")   # "best" searches every point: seconds per figure
+    _legend(ax)
     fig.tight_layout()
     _save(fig, path)
 
@@ -92,7 +98,7 @@ def input_parts(run: Run, name: str, path: Path) -> None:
     ax.plot(run.t_s, s["u_k_V"][:, MOTOR], ":", lw=0.6, label="u_k")
     ax.set_xlabel("t (s)")
     ax.set_ylabel("V")
-    ax.legend(fontsize=8, loc="upper right")
+    _legend(ax)
     ax.set_title(f"{name}: parts of u", fontsize=9)
     fig.tight_layout()
     _save(fig, path)
@@ -116,7 +122,7 @@ def learned_friction(runs: dict[str, Run], path: Path) -> None:
     if with_net:  # an estimate far off the scale of f_p is cut, not allowed to hide f_p
         true = next(iter(with_net.values())).final_estimates[MOTOR]["f_true_V"]
         ax.set_ylim(-0.5 * true.max(), 2.0 * true.max())
-    ax.legend(fontsize=8, loc="upper right")   # "best" searches every point: seconds per figure
+    _legend(ax)
     fig.tight_layout()
     _save(fig, path)
 
