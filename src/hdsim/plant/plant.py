@@ -149,12 +149,14 @@ class Plant:
 
 @njit(cache=True)
 def dac(par, u: float) -> float:
+    """The MultiQ D/A (6.1): u (V) clipped to ±dac_limit and quantized to dac_bits."""
     lim, lsb = par[DAC_LIMIT], par[DAC_LSB]
     return round(min(max(u, -lim), lim) / lsb) * lsb
 
 
 @njit(cache=True)
 def amplifier(par, v_dac: float) -> float:
+    """The amplifier (6.1): gain 3, saturating at ±22.76 V."""
     return min(max(par[AMP_GAIN] * v_dac, -par[AMP_LIMIT]), par[AMP_LIMIT])
 
 
