@@ -21,7 +21,7 @@ import hdsim.catalog  # noqa: F401  (registers the controllers)
 from hdsim.cli import (
     Parser,
     UsageError,
-    check_common,
+    check_duration_out,
     experiment_section,
     main_guard,
     section_methods,
@@ -65,8 +65,7 @@ def main(argv: list[str] | None = None) -> int:
 
     def body() -> int:
         args = parser.parse_args(argv)
-        args.rerun = "off"
-        check_common(args)
+        check_duration_out(args)
         config, methods, faults = read_config(args.config or DEFAULT_CONFIG)
         if args.methods is not None:
             methods = [m.strip() for m in args.methods.split(",") if m.strip()]

@@ -34,11 +34,16 @@ def add_common(parser: argparse.ArgumentParser) -> None:
                         help="off | save | spawn | connect[=URL] (default save)")
 
 
-def check_common(args) -> tuple[str, str | None]:
+def check_duration_out(args) -> None:
     if args.duration is not None and not 0 < args.duration <= 3600:
         raise UsageError(f"--duration: expected seconds in (0, 3600], got {args.duration}")
     if args.out is not None and args.out.exists() and not args.out.is_dir():
         raise UsageError(f"--out: {args.out} exists and is not a folder")
+
+
+def check_common(args) -> tuple[str, str | None]:
+    """--duration and --out, then the --rerun mode and URL."""
+    check_duration_out(args)
     try:
         return parse_mode(args.rerun)
     except ValueError as exc:
