@@ -65,7 +65,6 @@ class Network:
         self.weights, self.bound = self.arrays.weights, self.arrays.bound
         self.active, self.candidate = self.arrays.active, self.arrays.candidate
         self.columns = self.arrays.columns
-        self.c0_bound = f_max
         self.reset()
 
     def reset(self) -> None:
@@ -84,6 +83,10 @@ class Network:
     @c0.setter
     def c0(self, value: float) -> None:
         self.arrays.c0[0] = value
+
+    @property
+    def c0_bound(self) -> float:
+        return float(self.arrays.c0_bound[0])
 
     @property
     def n_active(self) -> int:

@@ -14,6 +14,7 @@ from hdsim.params import ConfigError, bounded, positive
 from hdsim.structural.rules import STATIC, rule_arrays
 
 WAVEFORMS = ("steps", "sine", "chirp")
+STEPS, SINE, CHIRP = range(len(WAVEFORMS))
 WAVEFORM, AMPLITUDE, OFFSET, FREQUENCY, FREQUENCY_END, SWEEP_TIME, HOLD_TIME, GAIN = range(8)
 
 
@@ -50,12 +51,12 @@ def waveform(p: OpenLoopParams, t: float) -> float:
 @njit(cache=True)
 def waveform_value(par, levels, t: float) -> float:
     kind, amplitude, offset = par[WAVEFORM], par[AMPLITUDE], par[OFFSET]
-    if kind == 0:                                    # steps
+    if kind == STEPS:
         return offset + levels[int(t // par[HOLD_TIME]) % levels.shape[0]]
     f0 = par[FREQUENCY]
-    if kind == 1:                                    # sine
+    if kind == SINE:
         return offset + amplitude * math.sin(2.0 * math.pi * f0 * t)
-    tau = np.fmod(t, par[SWEEP_TIME])              # linear chirp f0 → f1
+    tau = np.fmod(t, par[SWEEP_TIME])                # CHIRP: linear f0 → f1
     k = (par[FREQUENCY_END] - f0) / par[SWEEP_TIME]
     return offset + amplitude * math.sin(2.0 * math.pi * (f0 * tau + 0.5 * k * tau**2))
 

@@ -69,10 +69,6 @@ class FrictionModel:
                                      np.zeros(n_joints))
         self.n = n_joints
 
-    @property
-    def per_substep(self) -> bool:
-        return self.kind == LUGRE
-
     def reset(self, rng: np.random.Generator) -> None:
         """The LuGre bristles at rest; the other models have no state."""
         self.arrays.z[:] = 0.0
