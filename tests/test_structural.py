@@ -222,3 +222,35 @@ def test_fa2_skips_a_node_only_when_no_rule_of_its_flip_can_fire(params):
                 skipped += 1
                 assert w[output + 1] == 0.0, (omega, n_, output, w)
     assert skipped > 100                               # the check does skip
+
+
+def test_rule_dispatch_is_generated_from_the_registry(monkeypatch):
+    """A rule kernel registered by name is reached by the generated rule_step with no edit
+    to it; the shipped rules are all registered, and a rule's step calls its own kernel."""
+    from numba import njit
+
+    from hdsim.registry import kind_of
+    from hdsim.structural.kernel import SOURCE
+    from hdsim.structural.rules import RULE_KERNELS, rule_arrays
+
+    assert {"static", "fuzzy", "sanner"} <= {n for n, *_ in RULE_KERNELS.items()}
+    assert all(f"# {n}" in SOURCE for n in ("static", "fuzzy", "sanner"))
+    monkeypatch.setattr(RULE_KERNELS, "_items", dict(RULE_KERNELS._items))
+    monkeypatch.setattr(RULE_KERNELS, "_kinds", dict(RULE_KERNELS._kinds))
+
+    @RULE_KERNELS.add("test-clock", ("r", "t", "e_counts"))
+    @njit
+    def clock(r, t, e_counts):
+        r.state[0, 0] = t + e_counts
+
+    step, source = RULE_KERNELS.dispatch("rule_step", "None", "")
+    assert "test-clock" in source
+    net = _network()
+    r = rule_arrays(kind_of("test-clock"), net.n)
+    step(r, net.arrays, 0.5, 2.0, 0.0)
+    assert r.state[0, 0] == 2.5
+    r.state[0, 0] = 0.0
+    RULE_KERNELS.call(r, net.arrays, 0.25, 1.0, 0.0)       # what StructuralRule.step runs
+    assert r.state[0, 0] == 1.25
+    with pytest.raises(ValueError, match="registered twice"):
+        RULE_KERNELS.add("test-clock")(clock)

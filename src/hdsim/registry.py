@@ -1,9 +1,16 @@
-"""Name → factory registries (dm_control's ``@SUITE.add`` habit)."""
+"""Name → factory registries (dm_control's ``@SUITE.add`` habit), and registries of compiled
+kernels by name with the dispatch over them generated."""
 
 from __future__ import annotations
 
+import importlib
+import math
+import pkgutil
+import zlib
 from collections.abc import Callable, Iterator
 from typing import Generic, TypeVar
+
+from numba import njit
 
 T = TypeVar("T")
 
@@ -47,3 +54,75 @@ class Registry(Generic[T]):
 
     def __iter__(self) -> Iterator[str]:
         return iter(self.names())
+
+
+def kind_of(name: str) -> int:
+    """The ``kind`` of the kernel registered as ``name`` (a field of the arrays a compiled
+    loop dispatches on): a hash of the name, so it is the same in every process whatever the
+    order modules were imported in (the compiled loop is cached across processes)."""
+    return zlib.crc32(name.encode()) & 0x7FFFFFFF
+
+
+def import_modules(package, but: str) -> None:
+    """Import every module of ``package`` except ``but``: the kernels they register."""
+    for info in pkgutil.iter_modules(package.__path__):
+        if info.name != but:
+            importlib.import_module(f"{package.__name__}.{info.name}")
+
+
+class KernelRegistry:
+    """Compiled kernels by name, from which a dispatch over ``kind`` is generated.
+
+    ``add(name, args)`` registers an ``@njit`` function that takes the arguments ``args`` (a
+    subset of the registry's ``args``, in that order). numba cannot call a function looked up
+    at run time, so ``dispatch`` writes the chain of ``if kind == …`` a hand-written dispatch
+    would be, over everything registered, and compiles it: a new kernel needs no edit there.
+    """
+
+    def __init__(self, what: str, args: tuple[str, ...]):
+        self.what = what
+        self.args = args                       # the dispatch's arguments; args[0] has .kind
+        self._items: dict[str, tuple[int, Callable, tuple[str, ...]]] = {}
+        self._kinds: dict[int, str] = {}
+
+    def add(self, name: str, args: tuple[str, ...] | None = None) -> Callable:
+        args = self.args if args is None else tuple(args)
+        unknown = [a for a in args if a not in self.args]
+        if unknown:
+            raise ValueError(f"{self.what} {name!r}: unknown arguments {unknown}")
+        kind = kind_of(name)
+
+        def decorator(kernel: Callable) -> Callable:
+            if name in self._items or kind in self._kinds:
+                raise ValueError(f"{self.what} {name!r} is registered twice "
+                                 f"(or its kind collides with {self._kinds.get(kind)!r})")
+            self._items[name] = (kind, kernel, args)
+            self._kinds[kind] = name
+            return kernel
+
+        return decorator
+
+    def items(self) -> list[tuple[str, int, Callable, tuple[str, ...]]]:
+        return [(name, *self._items[name]) for name in sorted(self._items)]
+
+    def call(self, *values):
+        """The kernel of ``values[0].kind`` called from Python on the dispatch's arguments."""
+        kernel, args = self._items[self._kinds[values[0].kind]][1:]
+        named = dict(zip(self.args, values, strict=True))
+        return kernel(*(named[a] for a in args))
+
+    def dispatch(self, function: str, otherwise: str, doc: str) -> tuple[Callable, str]:
+        """``function(*args)`` compiled by numba, and its source: the kernel of
+        ``args[0].kind``; ``otherwise`` (an expression) for a kind not registered. Not cached
+        itself (it has no source file): the cached function that calls it inlines it."""
+        names = {f"_k{i}": kernel for i, (_, _, kernel, _) in enumerate(self.items())}
+        lines = [f"def {function}({', '.join(self.args)}):", f"    kind = {self.args[0]}.kind"]
+        for i, (name, kind, _, args) in enumerate(self.items()):
+            lines += [f"    if kind == {kind}:   # {name}", f"        return _k{i}({', '.join(args)})"]
+        lines.append(f"    return {otherwise}")
+        source = "\n".join(lines)
+        scope = {"math": math, **names}
+        exec(compile(source, f"<hdsim generated {function}>", "exec"), scope)
+        step = scope[function]
+        step.__doc__ = doc
+        return njit(step), source

@@ -12,7 +12,7 @@ from hdsim.controllers.base import ADAPTIVE, KERNELS, U_A, U_K, U_SL, Controller
 from hdsim.controllers.network import Network, projection
 from hdsim.params import bounded, positive
 from hdsim.plant.params import IDENTIFIED_C_P, IDENTIFIED_J_P
-from hdsim.structural.rules import rule_step
+from hdsim.structural.kernel import rule_step
 
 # ControllerArrays.par of the adaptive controller
 (LAM, K, GAMMA_0, GAMMA_I, K_SL, E_AD, U_LIMIT, ADAPT_J_C, GAMMA_J, GAMMA_C, DT,

@@ -3,56 +3,16 @@ compiled kernels, from which ``kernel.controller_step`` is generated."""
 
 from __future__ import annotations
 
-import zlib
-from collections.abc import Callable
 from typing import NamedTuple
 
 import numpy as np
 
-from hdsim.registry import Registry
+from hdsim.registry import KernelRegistry, Registry, kind_of
 
 CONTROLLERS: Registry = Registry("controller")
 U_K, U_A, U_SL, M = range(4)   # ControllerArrays.state: the parts of u (eq 24) after a call
 KERNEL_ARGS = ("c", "t", "x", "v", "x_m", "v_m", "a_m")   # what controller_step hands on
-
-
-def kind_of(name: str) -> int:
-    """The ControllerArrays.kind of the kernel registered as ``name``: a hash of the name,
-    so it is the same in every process whatever the order modules were imported in (the
-    compiled loop is cached across processes)."""
-    return zlib.crc32(name.encode()) & 0x7FFFFFFF
-
-
-class KernelRegistry:
-    """Compiled controller kernels by name. ``add(name, args)`` registers an ``@njit``
-    function that takes the arguments ``args`` (a subset of KERNEL_ARGS, in that order) and
-    returns DAC volts; ``kernel.controller_step`` is generated from what is registered."""
-
-    def __init__(self):
-        self._items: dict[str, tuple[int, Callable, tuple[str, ...]]] = {}
-        self._kinds: dict[int, str] = {}
-
-    def add(self, name: str, args: tuple[str, ...] = KERNEL_ARGS) -> Callable:
-        unknown = [a for a in args if a not in KERNEL_ARGS]
-        if unknown:
-            raise ValueError(f"controller kernel {name!r}: unknown arguments {unknown}")
-        kind = kind_of(name)
-
-        def decorator(kernel: Callable) -> Callable:
-            if name in self._items or kind in self._kinds:
-                raise ValueError(f"controller kernel {name!r} is registered twice "
-                                 f"(or its kind collides with {self._kinds.get(kind)!r})")
-            self._items[name] = (kind, kernel, tuple(args))
-            self._kinds[kind] = name
-            return kernel
-
-        return decorator
-
-    def items(self) -> list[tuple[str, int, Callable, tuple[str, ...]]]:
-        return [(name, *self._items[name]) for name in sorted(self._items)]
-
-
-KERNELS = KernelRegistry()
+KERNELS = KernelRegistry("controller kernel", KERNEL_ARGS)   # kernel.controller_step
 PID, OPEN_LOOP, ADAPTIVE = kind_of("pid"), kind_of("openloop"), kind_of("adaptive")
 
 

@@ -2,8 +2,10 @@
 
 A rule's ``reset(network, rng)`` sets the first structure; ``step(t, e_counts, network)``
 runs once per sample after the weights are updated and changes α between samples. The
-rules run compiled: each keeps its state in a ``RuleArrays`` that ``rule_step`` advances,
-the same code whether the simulator's loop or a Python call drives it.
+rules run compiled: each keeps its state in a ``RuleArrays`` whose ``kind`` names its kernel,
+registered with ``@RULE_KERNELS.add(name, args)``; ``structural.kernel.rule_step``, the
+dispatch the adaptive controller calls, is generated from that registry. A new rule is a
+class under ``@STRUCTURAL.add(name)`` and its kernel, in any module of this package.
 
 Beyond the thesis (docs/MODEL.md): FA1's queue may be split into segments, each with its
 own FA1 state (the velocity network's nodes are a second queue, whose FA1 looks at the
@@ -24,11 +26,13 @@ from numba import njit
 from hdsim.controllers import network as nw
 from hdsim.controllers.network import Network, NetworkArrays
 from hdsim.params import ConfigError, bounded, positive
-from hdsim.registry import Registry
+from hdsim.registry import KernelRegistry, Registry, kind_of
 from hdsim.structural.fuzzy import Mamdani, alpha_step, fa2_flips, fa2_rates, infer_crisp
 from hdsim.structural.tables import load_rule_set
 
 STRUCTURAL: Registry = Registry("structural rule")
+RULE_ARGS = ("r", "net", "t", "e_counts", "speed")   # what structural.kernel.rule_step hands on
+RULE_KERNELS = KernelRegistry("structural rule kernel", RULE_ARGS)
 
 
 @dataclass(frozen=True)
@@ -73,7 +77,7 @@ class StaticParams:
     nodes: int = bounded(31, lo=0, hi=2048)   # the first nodes of the queue, all active (levels 0–4)
 
 
-STATIC, FUZZY, SANNER = 0, 1, 2
+STATIC, FUZZY, SANNER = kind_of("static"), kind_of("fuzzy"), kind_of("sanner")
 # RuleArrays.par: constants of the rule; SOFT: 1 for the soft rules, FADE = dt/τ_α (0: Round)
 DT, P, D, T_SMALL_A, FILTER_GAIN, THRESHOLD, FA2_ON, SOFT, FADE = range(9)
 # RuleArrays.state, per segment: t_α (s of CLOCK), ∫|e| dt since t_α (counts·s), δ* (counts;
@@ -86,7 +90,7 @@ UNGATED = math.inf
 
 
 class RuleArrays(NamedTuple):
-    kind: int                  # STATIC, FUZZY or SANNER
+    kind: int                  # kind_of(the name its kernel is registered under)
     par: np.ndarray            # see the index names above
     state: np.ndarray          # (segments, 4)
     queue: np.ndarray          # int64 (segments, 3)
@@ -132,7 +136,7 @@ def rule_arrays(kind: int, n: int, par=(), sets=((0.0, 0.0), (0.0, 0.0, 0.0), (0
 
 
 class StructuralRule:
-    """``reset`` builds ``arrays`` for a network; ``step`` runs ``rule_step`` on them."""
+    """``reset`` builds ``arrays`` for a network; ``step`` runs their kernel on them."""
 
     arrays: RuleArrays
 
@@ -141,7 +145,7 @@ class StructuralRule:
 
     def step(self, t: float, e_counts: float, network: Network, speed: float = 0.0) -> None:
         """One sample at time t (s), |e| = e_counts, |ẋ| = speed (rad/s)."""
-        rule_step(self.arrays, network.arrays, t, e_counts, speed)
+        RULE_KERNELS.call(self.arrays, network.arrays, t, e_counts, speed)
         network.drain()
 
 
@@ -221,20 +225,24 @@ class SannerRule(StructuralRule):
         self.arrays.previous[:] = np.abs(network.weights)
 
 
+@RULE_KERNELS.add("static", ())
 @njit(cache=True)
-def rule_step(r: RuleArrays, net: NetworkArrays, t: float, e_counts: float, speed: float) -> None:
-    """One sample of the rule r on the network, after its weights were updated; |e| =
+def static_step() -> None:
+    """A static network does not change."""
+
+
+@RULE_KERNELS.add("fuzzy")
+@njit(cache=True)
+def fuzzy_step(r: RuleArrays, net: NetworkArrays, t: float, e_counts: float, speed: float) -> None:
+    """One sample of FA1 on each segment, then FA2, after the weights were updated; |e| =
     e_counts, |ẋ| = speed (rad/s)."""
-    if r.kind == FUZZY:
-        for seg in range(r.segments.shape[0]):
-            _fa1(r, net, t, e_counts, speed, seg)
-        if r.par[FA2_ON]:
-            if r.par[SOFT]:
-                _fa2_soft(r, net, t)
-            else:
-                _fa2(r, net, t)
-    elif r.kind == SANNER:
-        _sanner(r, net, t)
+    for seg in range(r.segments.shape[0]):
+        _fa1(r, net, t, e_counts, speed, seg)
+    if r.par[FA2_ON]:
+        if r.par[SOFT]:
+            _fa2_soft(r, net, t)
+        else:
+            _fa2(r, net, t)
 
 
 @njit(cache=True)
@@ -376,8 +384,10 @@ def _count_changed(r: RuleArrays, i: int, t: float) -> None:
     st[ERR_INTEGRAL] = 0.0
 
 
+@RULE_KERNELS.add("sanner", ("r", "net", "t"))
 @njit(cache=True)
-def _sanner(r: RuleArrays, net: NetworkArrays, t: float) -> None:
+def sanner_step(r: RuleArrays, net: NetworkArrays, t: float) -> None:
+    """|Ĉ_i| at or above the threshold, or growing, keeps node i (1.4, 5)."""
     threshold = r.par[THRESHOLD]
     for i in range(net.weights.shape[0]):
         mag = abs(net.weights[i])
