@@ -1,5 +1,8 @@
 """The Gymnasium environment hdsim/FiveBar-v0."""
 
+import subprocess
+import sys
+
 import gymnasium
 import numpy as np
 import pytest
@@ -18,6 +21,19 @@ COMPILED_PID = "pid"   # the compiled baseline examples/python_pid.py mirrors
 
 def _make(**cfg):
     return gymnasium.make("hdsim/FiveBar-v0", config=cfg)
+
+
+@pytest.mark.parametrize("imports, registered", [
+    ("import gymnasium, hdsim", True),      # the order isort writes
+    ("import hdsim, gymnasium", False),     # hdsim does not import gymnasium for everyone
+    ("import hdsim.envs, gymnasium", True),
+])
+def test_the_environment_is_registered_on_import(imports, registered):
+    code = (f"{imports}, sys; print('hdsim/FiveBar-v0' in gymnasium.registry, "
+            "'hdsim.envs.five_bar' in sys.modules)")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True,
+                         cwd=REPO_ROOT).stdout.split()
+    assert out == [str(registered), str(imports.startswith("import hdsim.envs"))]
 
 
 def test_check_env_passes():

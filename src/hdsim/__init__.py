@@ -8,6 +8,7 @@ comments are the thesis's.
 import hashlib
 import os
 import shutil
+import sys
 from functools import lru_cache
 from pathlib import Path
 
@@ -18,6 +19,7 @@ __version__ = "0.1.0"
 REPO_ROOT = Path(__file__).resolve().parents[2]
 MODEL_PATH = REPO_ROOT / "models" / "five_link.xml"
 NUMBA_CACHE = REPO_ROOT / ".numba_cache"
+ENV_ID = "hdsim/FiveBar-v0"          # the Gymnasium environment (hdsim.envs)
 
 
 @lru_cache(maxsize=1)
@@ -44,4 +46,18 @@ def _use_numba_cache() -> None:
     numba.config.CACHE_DIR = str(folder)
 
 
+def register_env() -> None:
+    """Put ``hdsim/FiveBar-v0`` in gymnasium's registry (its module is imported by
+    ``gymnasium.make``)."""
+    import gymnasium
+
+    if ENV_ID not in gymnasium.registry:
+        gymnasium.register(id=ENV_ID, entry_point="hdsim.envs.five_bar:FiveBarEnv")
+
+
 _use_numba_cache()
+# `import gymnasium, hdsim` (the order isort writes) registers the environment at no cost;
+# importing gymnasium for every process that imports hdsim would cost each 0.4 s, so
+# otherwise `import hdsim.envs` registers it.
+if "gymnasium" in sys.modules:
+    register_env()

@@ -1,17 +1,15 @@
-"""Gymnasium environments of hdsim, registered on import:
+"""Gymnasium environments of hdsim. ``hdsim/FiveBar-v0`` is registered on import of this
+package, and on ``import hdsim`` when gymnasium was imported first:
 
-    import gymnasium, hdsim.envs
+    import gymnasium, hdsim
     env = gymnasium.make("hdsim/FiveBar-v0", config={"sim": {"duration": 5}})
 
-(or ``gymnasium.make("hdsim.envs:hdsim/FiveBar-v0")`` without the import).
+(or ``gymnasium.make("hdsim.envs:hdsim/FiveBar-v0")`` with no import at all).
 """
 
-import gymnasium
-
+from hdsim import ENV_ID, register_env
 from hdsim.envs.five_bar import FiveBarEnv
 
-ENV_ID = "hdsim/FiveBar-v0"
-if ENV_ID not in gymnasium.registry:
-    gymnasium.register(id=ENV_ID, entry_point="hdsim.envs.five_bar:FiveBarEnv")
+register_env()
 
 __all__ = ["ENV_ID", "FiveBarEnv"]
