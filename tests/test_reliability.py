@@ -358,16 +358,26 @@ def test_bad_options_are_one_line_errors(tmp_path, capsys, args, words):
     assert not (tmp_path / "o").exists()
 
 
-def test_a_second_compare_into_the_same_out_says_so(tmp_path, capsys):
+@pytest.mark.parametrize("entry", ["compare", "run"])
+def test_a_second_experiment_into_the_same_out_says_so(tmp_path, capsys, entry):
     out = tmp_path / "o"
     out.mkdir()
     with (out / ".lock").open("a+") as f:                    # as a running compare holds it
         fcntl.flock(f, fcntl.LOCK_EX | fcntl.LOCK_NB)
         f.write("a compare (pid 1)\n")
-        f.flush()
-        proc = _main(capsys, *ENTRY_POINTS["compare"], "--out", str(out))   # flock: per open file
+        f.flush()                                  # flock: per open file, so this process may take it too
+        proc = _main(capsys, *ENTRY_POINTS[entry], "--rerun", "off", "--out", str(out))
     _one_line_exit_2(proc, "in use by a compare (pid 1)")
-    assert not (out / "cache").exists()
+    assert sorted(p.name for p in out.iterdir()) == [".lock"]
+
+
+def test_a_run_removes_the_temporaries_a_killed_run_left(tmp_path, capsys):
+    out = tmp_path / "o"
+    out.mkdir()
+    stale = out / ".timeseries.parquet.k1ll3d.tmp"
+    stale.write_bytes(b"PAR1")
+    assert _main(capsys, *ENTRY_POINTS["run"], "--rerun", "off", "--out", str(out)).returncode == 0
+    assert not stale.exists() and (out / "timeseries.parquet").is_file()
 
 
 def test_ctrl_c_during_a_run_keeps_what_was_simulated(tmp_path):

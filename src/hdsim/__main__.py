@@ -15,6 +15,7 @@ from hdsim.cli import (
     check_common,
     check_writable,
     main_guard,
+    out_lock,
     stop_on_signals,
 )
 from hdsim.config import load_config
@@ -49,37 +50,40 @@ def main(argv: list[str] | None = None) -> int:
         config = load_config(args.config, sim=sim)
         out = args.out or Path("results") / "run" / folder_name(args.controller) / f"seed{config.sim.seed}"
 
-        from hdsim.sim.io import write_run
+        from hdsim.sim.io import remove_stale_temporaries, write_run
         from hdsim.sim.metrics import motor_metrics
         from hdsim.sim.simulator import simulate
         from hdsim.thesis import THESIS
         from hdsim.viz.recording import RunLogger, open_recording
 
         check_writable(out)
-        rec = open_recording(mode, url, out / "run.rrd" if mode != "off" else None,
-                             [args.controller], config, f"run {args.controller} seed {config.sim.seed}")
-        logger = rec and RunLogger(rec, args.controller, THESIS.get(args.controller))
-        live = logger.update if logger and mode in ("spawn", "connect") else None  # stream as it runs
-        print(f"simulating {args.controller} for {config.sim.duration:g} s (Ctrl-C stops it and "
-              "keeps what was simulated)", file=sys.stderr)
-        with stop_on_signals() as stop:
-            result = simulate(config, args.controller, stop, on_chunk=live)
-        write_run(result, out)
-        if logger:
-            logger.update(result)
-        for motor in (1, 2):
-            m = motor_metrics(result, motor)
-            print(f"motor {motor}: PI index {m['pi_index']:.2f} counts², "
-                  f"nodes (last 20 s) {m['avg_nodes_last20s']:.1f}, max |e| "
-                  f"{m['max_abs_e_counts']:.1f} counts, sliding {100 * m['sliding_fraction']:.1f} %")
-        print(f"tip: {m['tip_error_mm']:.3f} mm RMS from the reference's tip")
-        if result.diverged:
-            print(f"diverged: {result.diverged}")
-        if result.interrupted:
-            print(f"interrupted at t = {result.duration:.3f} s: wrote what was simulated to {out}")
-            return 130
-        print(f"wrote {out}")
-        return 1 if result.diverged else 0
+        with out_lock(out, "an hdsim run"):
+            remove_stale_temporaries(out)         # of a run that was killed while writing
+            title = f"run {args.controller} seed {config.sim.seed}"
+            rec = open_recording(mode, url, out / "run.rrd" if mode != "off" else None,
+                                 [args.controller], config, title)
+            logger = rec and RunLogger(rec, args.controller, THESIS.get(args.controller))
+            live = logger.update if logger and mode in ("spawn", "connect") else None  # stream as it runs
+            print(f"simulating {args.controller} for {config.sim.duration:g} s (Ctrl-C stops it and "
+                  "keeps what was simulated)", file=sys.stderr)
+            with stop_on_signals() as stop:
+                result = simulate(config, args.controller, stop, on_chunk=live)
+            write_run(result, out)
+            if logger:
+                logger.update(result)
+            for motor in (1, 2):
+                m = motor_metrics(result, motor)
+                print(f"motor {motor}: PI index {m['pi_index']:.2f} counts², "
+                      f"nodes (last 20 s) {m['avg_nodes_last20s']:.1f}, max |e| "
+                      f"{m['max_abs_e_counts']:.1f} counts, sliding {100 * m['sliding_fraction']:.1f} %")
+            print(f"tip: {m['tip_error_mm']:.3f} mm RMS from the reference's tip")
+            if result.diverged:
+                print(f"diverged: {result.diverged}")
+            if result.interrupted:
+                print(f"interrupted at t = {result.duration:.3f} s: wrote what was simulated to {out}")
+                return 130
+            print(f"wrote {out}")
+            return 1 if result.diverged else 0
 
     return main_guard(body)
 

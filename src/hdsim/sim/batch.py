@@ -29,7 +29,7 @@ from hdsim import code_fingerprint
 from hdsim.config import Config
 from hdsim.controllers.python_api import is_python_controller, source_fingerprint
 from hdsim.params import overlay, short
-from hdsim.sim.io import atomic_write, write_run, write_text
+from hdsim.sim.io import atomic_write, remove_stale_temporaries, write_run, write_text
 from hdsim.sim.metrics import motor_metrics
 from hdsim.sim.simulator import Run, simulate
 
@@ -98,13 +98,6 @@ def _load(job: Job, entry: Path) -> Result | None:
     return Result(metrics, run, cached=True)
 
 
-def _remove_stale_temporaries(folders) -> None:
-    """Temporary files an interrupted (killed) write left behind: nothing writes here now."""
-    for folder in folders:
-        for tmp in folder.glob(".*.tmp") if folder.is_dir() else ():
-            tmp.unlink(missing_ok=True)
-
-
 def _run_job(job: Job, entry: Path) -> Result:
     run = simulate(job.config, job.controller)
     if job.files:
@@ -124,7 +117,8 @@ def run_jobs(jobs: list[Job], cache: Path, desc: str, workers: int = 1,
              scheduler: str | None = None) -> list[Result]:
     """Results in job order, from the cache where possible."""
     entries = [cache / job_key(job) for job in jobs]
-    _remove_stale_temporaries([*entries, *(job.folder for job in jobs)])
+    for folder in [*entries, *(job.folder for job in jobs)]:
+        remove_stale_temporaries(folder)
     results: list[Result | None] = [_load(j, e) for e, j in zip(entries, jobs, strict=True)]
     todo = [i for i, r in enumerate(results) if r is None]
     print(f"{desc}: {len(jobs) - len(todo)} of {len(jobs)} runs already done, "

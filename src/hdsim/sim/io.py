@@ -34,6 +34,13 @@ def atomic_write(path: Path, write: Callable[[Path], None]) -> None:
             tmp_path.unlink()
 
 
+def remove_stale_temporaries(folder: Path) -> None:
+    """Temporary files a killed write left in ``folder``; call it only while nothing else
+    writes there (under the folder's lock)."""
+    for tmp in folder.glob(".*.tmp") if folder.is_dir() else ():
+        tmp.unlink(missing_ok=True)
+
+
 def write_text(path: Path, text: str) -> None:
     atomic_write(path, lambda p: p.write_text(text))
 
