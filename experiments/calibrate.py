@@ -374,9 +374,17 @@ def finished(study) -> list:
 
 def run_study(space: Space, trials: int, out: Path, address: str | None, batch: int,
               timeout: float | None = None) -> None:
-    """Continue the study in DIR until it has ``trials`` finished (complete or pruned) trials,
-    ``batch`` trials at a time so that every worker has runs; no new batch starts after
-    ``timeout`` seconds."""
+    """Continue the study in DIR until it has ``trials`` finished (complete or pruned) trials;
+    no new batch starts after ``timeout`` seconds.
+
+    Trials are asked in batches of at least ``batch`` (so that every worker has runs) and at
+    least one bracket of successive halving, rf^(rungs − 1). A trial goes up a rung only if
+    Optuna's pruner keeps it (the best 1/rf of every trial that reached the rung) and it is
+    among the best ⌊n/rf⌋ (at least one) of the n of its batch at that rung: the budget the
+    fidelities were laid out for. The pruner alone promotes more as TPE improves (a new trial
+    is more often among the best so far): 16 of the first 40 trials ran at full fidelity
+    (docs/PERFORMANCE.md). Trial 0, the a-priori set, always runs at full fidelity: it is
+    what the best set is compared with."""
     from optuna.trial import TrialState
 
     study = open_study(space, out)
@@ -384,6 +392,7 @@ def run_study(space: Space, trials: int, out: Path, address: str | None, batch: 
     distributions = _distributions(space)
     rungs = space.rungs
     rf = space.study.reduction_factor
+    batch = max(batch, rf ** (len(rungs) - 1))
     stop = math.inf if timeout is None else time.monotonic() + timeout
     while len(finished(study)) < trials:
         if time.monotonic() > stop:
@@ -397,26 +406,30 @@ def run_study(space: Space, trials: int, out: Path, address: str | None, batch: 
                 configs = [with_duration(space.config(t.params), duration) for t in alive]
                 label = f"trials {', '.join(str(t.number) for t in alive)}: {duration:g} s × {seeds} seed(s)"
                 scores = evaluate(configs, list(range(seeds)), out, address, label)
-                survivors = []
+                kept = []
                 for t, sc in zip(alive, scores, strict=True):
                     terms = objective_terms(sc, space.weights)
                     t.set_user_attr("terms", terms)
                     t.set_user_attr("fidelity", [r, duration, seeds])
-                    verdict = _verdict(terms)
                     if r == len(rungs) - 1:
                         study.tell(t, terms["objective"])
                         open_trials.remove(t)
-                        print(f"trial {t.number}: {verdict} at full fidelity", flush=True)
+                        print(f"trial {t.number}: {_verdict(terms)} at full fidelity", flush=True)
                         continue
                     t.report(terms["objective"], step=rf**r)
-                    if t.should_prune():
+                    kept.append((t.should_prune(), terms["objective"], t, terms))
+                apriori = [t for _, _, t, _ in kept if t.number == 0]
+                kept = [k for k in kept if k[2].number != 0]
+                in_bracket = max(1, len(kept) // rf)
+                ranked = sorted(kept, key=lambda k: (k[0], k[1]))       # the pruner's keeps first
+                alive = apriori + [t for pruned, _, t, _ in ranked[:in_bracket] if not pruned]
+                for pruned, _, t, terms in ranked:
+                    if t not in alive:
                         study.tell(t, state=TrialState.PRUNED)
                         open_trials.remove(t)
-                        print(f"trial {t.number}: {verdict} at {duration:g} s × {seeds}: pruned",
+                        why = "pruned" if pruned else "pruned (not in the best of its batch)"
+                        print(f"trial {t.number}: {_verdict(terms)} at {duration:g} s × {seeds}: {why}",
                               flush=True)
-                    else:
-                        survivors.append(t)
-                alive = survivors
                 if not alive:
                     break
         except KeyboardInterrupt:

@@ -221,3 +221,29 @@ def test_the_perturbations_matter_where_they_are_read():
         a = simulate(base, method)
         b = simulate(load_config(sim={"duration": 1.0}, **{section: PERTURBED[section]}), method)
         assert not np.array_equal(a.series["u_V"], b.series["u_V"]), (method, section)
+
+
+def test_each_batch_sends_at_most_one_in_rf_of_its_trials_up_a_rung(tmp_path, monkeypatch):
+    """Successive halving within each batch: of n trials at a rung at most ⌊n/rf⌋ (at least
+    one) go up, whatever the pruner would keep; trial 0 (the a-priori set) always goes up."""
+    space_data = {**SPACE, "study": {**SPACE["study"], "low_fidelity": [[0.25, 1], [0.5, 1]],
+                                     "reduction_factor": 3, "startup_trials": 100}}
+    space = read_space(_space_file(tmp_path, space_data))
+    monkeypatch.setattr(calibrate, "evaluate", lambda configs, *a: [c.adaptive.k_sl for c in configs])
+    monkeypatch.setattr(calibrate, "objective_terms", lambda k_sl, w: {
+        "objective": k_sl, "pi_term": k_sl, "node_term": 0.0, "inversions": 0, "diverged": 0,
+        "ranking": "-"})
+    monkeypatch.setattr(calibrate, "write_trials", lambda *a: None)
+    calibrate.run_study(space, 18, tmp_path / "cal", None, batch=2)       # two batches of 9
+    trials = calibrate.finished(calibrate.open_study(space, tmp_path / "cal"))
+    assert len(trials) == 18
+    rung = {t.number: t.user_attrs["fidelity"][0] for t in trials}
+    assert rung[0] == 2 and trials[0].state.name == "COMPLETE"
+    for first in (0, 9):
+        others = [rung[n] for n in range(first, first + 9) if n != 0]
+        assert sum(r >= 1 for r in others) <= len(others) // 3
+        assert sum(r >= 2 for r in others) <= 1
+    # the pruner's own verdict is kept too: the one promoted is the batch's best
+    second = [t for t in trials if t.number >= 9]
+    best = min(second, key=lambda t: t.params["adaptive.k_sl"])
+    assert rung[best.number] == max(rung[t.number] for t in second)
