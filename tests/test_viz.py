@@ -209,3 +209,22 @@ def test_view_runs_in_mujocos_viewer_under_xvfb(tmp_path):
     finally:
         xvfb.terminate()
         xvfb.wait()
+
+
+def test_envelope_keeps_every_columns_extremes_in_time_order():
+    from hdsim.viz.figures import envelope
+
+    rng = np.random.default_rng(3)
+    t = np.arange(120_001) * 1e-3
+    y = np.cumsum(rng.normal(size=t.size))
+    te, ye = envelope(t, y, columns=500)
+    assert len(te) <= 2 * 500 + 2 and np.all(np.diff(te) > 0)
+    assert (te[0], te[-1], ye[0], ye[-1]) == (t[0], t[-1], y[0], y[-1])
+    assert set(zip(te, ye, strict=True)) <= set(zip(t, y, strict=True))            # samples, none made up
+    run = -(-t.size // 500)
+    for k in range(0, 500, 37):                          # each column's min and max are drawn
+        chunk = slice(k * run, (k + 1) * run)
+        inside = (te >= t[chunk][0]) & (te <= t[chunk][-1])
+        assert ye[inside].min() == y[chunk].min() and ye[inside].max() == y[chunk].max()
+    short = np.arange(10.0)
+    assert envelope(short, short, columns=500)[1] is short

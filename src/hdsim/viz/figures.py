@@ -18,6 +18,7 @@ from hdsim.viz.recording import LEVEL_COLORS as RECORDING_LEVEL_COLORS  # noqa: 
 
 HISTOGRAM_TIMES_S = (0, 20, 40, 60, 80, 100)
 MOTOR = 0  # figures show motor 1, as the thesis shows one joint
+ENVELOPE_COLUMNS = 2000  # min/max pairs per line: about twice the pixel columns of a 9-inch axis at 110 dpi
 COLOR = {k: tuple(c / 255 for c in v) for k, v in RECORDING_COLOR.items()}  # the recording's colours
 LEVEL_COLOR = [tuple(c / 255 for c in v) for v in RECORDING_LEVEL_COLORS]
 
@@ -26,6 +27,23 @@ def _legend(ax) -> None:
     """Outside the axes, right: it hides no data, and matplotlib's "best" place would
     search every one of 120 000 points (seconds per figure)."""
     ax.legend(fontsize=8, loc="upper left", bbox_to_anchor=(1.01, 1.0))
+
+
+def envelope(t: np.ndarray, y: np.ndarray, columns: int = ENVELOPE_COLUMNS):
+    """(t, y) thinned for a line plot of far more points than pixels: in each of ``columns``
+    equal runs of samples, the minimum and the maximum, in time order (with the first and
+    last sample). Drawn, it covers the same pixels as every sample would, at a fraction of
+    the drawing time; a series of at most 2·columns samples is returned as it is."""
+    n = len(y)
+    if n <= 2 * columns:
+        return t, y
+    run = -(-n // columns)
+    padded = np.concatenate([y, np.full(run * columns - n, y[-1])]).reshape(columns, run)
+    start = np.arange(columns)[:, None] * run
+    picks = np.sort(np.hstack([start + np.argmin(padded, 1)[:, None],
+                               start + np.argmax(padded, 1)[:, None]]), axis=1).ravel()
+    picks = np.unique(np.concatenate([[0], np.minimum(picks, n - 1), [n - 1]]))
+    return t[picks], y[picks]
 
 
 def _save(fig, path: Path) -> None:
@@ -40,7 +58,7 @@ def tracking_errors(runs: dict[str, Run], path: Path, thesis: dict | None = None
                              squeeze=False)
     for ax, (name, run) in zip(axes[:, 0], runs.items(), strict=True):
         e = run.series["e_counts"][:, MOTOR]
-        ax.plot(run.t_s, e, lw=0.4, color=COLOR["e"], label="e")
+        ax.plot(*envelope(run.t_s, e), lw=0.4, color=COLOR["e"], label="e")
         pi_t = (thesis or {}).get(name, (None, None))[0]
         if pi_t is not None:
             for sign in (1, -1):
@@ -63,7 +81,7 @@ def node_counts(runs: dict[str, Run], path: Path, thesis: dict | None = None) ->
         if run.node_position_deg is None:
             continue
         c = f"C{i}"
-        ax.plot(run.t_s, run.series["n_nodes"][:, MOTOR], lw=0.9, color=c, label=name)
+        ax.plot(*envelope(run.t_s, run.series["n_nodes"][:, MOTOR]), lw=0.9, color=c, label=name)
         nodes_t = (thesis or {}).get(name, (None, None))[1]
         if nodes_t is not None:
             ax.axhline(nodes_t, color=c, ls="--", lw=0.8, label=f"{name}, thesis {nodes_t:g}")
@@ -149,11 +167,12 @@ def input_parts(run: Run, name: str, path: Path) -> None:
     fig, ax = plt.subplots(figsize=(9, 3.5))
     s = run.series
     applied = 1.0 - s["m"][:, MOTOR]
-    ax.plot(run.t_s, s["u_V"][:, MOTOR], "-", lw=1.6, color="0.8", label="u")
-    ax.plot(run.t_s, applied * s["u_sl_V"][:, MOTOR], "-", lw=0.8, color=COLOR["u_sl"],
+    t = run.t_s
+    ax.plot(*envelope(t, s["u_V"][:, MOTOR]), "-", lw=1.6, color="0.8", label="u")
+    ax.plot(*envelope(t, applied * s["u_sl_V"][:, MOTOR]), "-", lw=0.8, color=COLOR["u_sl"],
             label="u_sl where applied (m = 0)")
-    ax.plot(run.t_s, s["u_a_V"][:, MOTOR], "--", lw=0.6, color=COLOR["u_a"], label="u_a")
-    ax.plot(run.t_s, s["u_k_V"][:, MOTOR], ":", lw=0.6, color=COLOR["u_k"], label="u_k")
+    ax.plot(*envelope(t, s["u_a_V"][:, MOTOR]), "--", lw=0.6, color=COLOR["u_a"], label="u_a")
+    ax.plot(*envelope(t, s["u_k_V"][:, MOTOR]), ":", lw=0.6, color=COLOR["u_k"], label="u_k")
     ax.set_xlabel("t (s)")
     ax.set_ylabel("V")
     _legend(ax)
