@@ -528,7 +528,31 @@ def test_kernels_are_compiled_here_before_the_workers_start(tmp_path, monkeypatc
     assert order == [("compile", ["pi"]), ("cluster", "127.0.0.1:0", {"dashboard": False})]
     real = []
     monkeypatch.undo()
-    monkeypatch.setattr(batch, "simulate", lambda config, controller: real.append(
+    import hdsim.sim.compile as compile_
+
+    monkeypatch.setattr(compile_, "simulate", lambda config, controller: real.append(
         (controller, config.sim.duration)))
     batch.compile_kernels(_jobs(tmp_path, keep=False, n=2))
     assert real == [("pi", 0.001)]                   # one sample, once per controller
+
+
+@pytest.mark.slow
+def test_a_cold_compile_splits_the_loop_between_two_processes(tmp_path):
+    """From an empty numba cache: a child process compiles ``control`` while this one
+    compiles the plant side, then ``advance`` here loads ``control`` from the cache; a
+    second process then loads the whole loop."""
+    code = ("import hdsim.catalog\nfrom hdsim.config import Config\nfrom hdsim.sim import loop\n"
+            "from hdsim.sim.compile import compile_loop\nif __name__ == '__main__':\n"
+            "    compile_loop(Config(), 'pi')\n"
+            "    print(len(loop.control.stats.cache_hits), len(loop.sense.stats.cache_misses), "
+            "len(loop.advance.stats.cache_hits), len(loop.advance.stats.cache_misses))\n")
+    env = {**os.environ, "NUMBA_CACHE_DIR": str(tmp_path / "numba")}
+
+    def counts():
+        proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                              env=env, cwd=REPO_ROOT, timeout=600)
+        assert proc.returncode == 0, proc.stderr
+        return proc.stdout.split()
+
+    assert counts() == ["1", "1", "0", "1"]    # control from the child, sense and advance here
+    assert counts() == ["0", "0", "1", "0"]    # all of it from the cache

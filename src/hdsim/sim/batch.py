@@ -28,7 +28,8 @@ from tqdm import tqdm
 from hdsim import code_fingerprint
 from hdsim.config import Config
 from hdsim.controllers.python_api import is_python_controller, source_fingerprint
-from hdsim.params import overlay, short
+from hdsim.params import short
+from hdsim.sim.compile import compile_loop
 from hdsim.sim.io import atomic_write, remove_stale_temporaries, write_run, write_text
 from hdsim.sim.metrics import motor_metrics
 from hdsim.sim.simulator import Run, simulate
@@ -143,12 +144,11 @@ def run_jobs(jobs: list[Job], cache: Path, desc: str, workers: int = 1,
 
 
 def compile_kernels(jobs: list[Job]) -> None:
-    """Compile the loop here, once for each controller of ``jobs``, by a run of one sample:
-    the workers then load the kernels from numba's cache instead of all compiling the same
-    ones at once (docs/PERFORMANCE.md)."""
+    """Compile the loop here, once for each controller of ``jobs`` (``sim.compile``): the
+    workers then load the kernels from numba's cache instead of all compiling the same
+    ones at once."""
     for controller in dict.fromkeys(job.controller for job in jobs):
-        config = next(job.config for job in jobs if job.controller == controller)
-        simulate(overlay(config, {"sim": {"duration": config.sim.ctrl_dt}}), controller)
+        compile_loop(next(job.config for job in jobs if job.controller == controller), controller)
 
 
 def _distributed(jobs, entries, todo, results, bar, workers, scheduler) -> None:

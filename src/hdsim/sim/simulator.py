@@ -151,18 +151,23 @@ def log_arrays(parts: Parts, steps: int) -> LogArrays:
                      np.zeros((frames, len(ARM_BODIES), 3)), np.zeros(2, np.int64))
 
 
-def advance_parts(parts: Parts, log: LogArrays, k: int, end: int) -> tuple[int, int, int]:
-    """Samples k … end − 1 of a run (``sim.loop.advance``), the networks' event buffers
-    emptied as often as needed: (next k, status ENDED or why it stopped, detail)."""
+def loop_arguments(parts: Parts, log: LogArrays, k: int, end: int) -> tuple:
+    """``sim.loop.advance``'s arguments for samples k … end − 1 of the parts' run."""
     sim, p, python = parts.plant.sim, parts.plant.params, parts.python
-    status = DRAIN
-    while status == DRAIN:
-        k, status, detail = advance(
-            MJ_STEP, python.callback if python else NO_CALLBACK, python is not None, k, end,
+    return (MJ_STEP, python.callback if python else NO_CALLBACK, python is not None, k, end,
             sim.ctrl_dt, p.counts_per_rad, sim.max_loop_gap, parts.plant.arrays,
             parts.encoder.arrays, parts.faults.arrays, tuple(r.coef for r in parts.refs),
             tuple(r.table for r in parts.refs), tuple(r.state for r in parts.refs),
             tuple(c.arrays for c in parts.ctrls), log, parts.meas, parts.rng)
+
+
+def advance_parts(parts: Parts, log: LogArrays, k: int, end: int) -> tuple[int, int, int]:
+    """Samples k … end − 1 of a run (``sim.loop.advance``), the networks' event buffers
+    emptied as often as needed: (next k, status ENDED or why it stopped, detail)."""
+    python = parts.python
+    status = DRAIN
+    while status == DRAIN:
+        k, status, detail = advance(*loop_arguments(parts, log, k, end))
         for c in parts.ctrls:
             if c.network is not None:
                 c.network.drain()

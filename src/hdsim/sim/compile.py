@@ -1,0 +1,65 @@
+"""Compiling the loop once, before the workers start, in two processes at once.
+
+numba compiles ``sim.loop.advance`` and every kernel under it on the first run after an
+edit or an install (37 s on this machine, one core) and caches them; a dask worker then loads
+them in about 0.2 s instead of compiling the same kernels beside the others. Cold, the loop's
+two halves compile at the same time: ``control`` (every controller kernel and structural
+rule, about half of it) in a child process, ``sense`` and ``actuate`` (encoder, faults,
+plant) here; then ``advance`` here, which loads both from the cache (docs/PERFORMANCE.md).
+"""
+
+from __future__ import annotations
+
+import multiprocessing
+from concurrent.futures import ProcessPoolExecutor
+
+import numba
+import numpy as np
+
+from hdsim.config import Config
+from hdsim.params import overlay
+from hdsim.plant.model import MJ_STEP
+from hdsim.sim.loop import actuate, advance, control, sense
+from hdsim.sim.simulator import build, log_arrays, loop_arguments, simulate
+
+
+def compile_loop(config: Config, controller: str) -> None:
+    """Have numba's cache hold the loop for ``controller``'s types (its run of one sample)."""
+    one = overlay(config, {"sim": {"duration": config.sim.ctrl_dt}})
+    parts = build(one, controller)
+    if not _cached(advance, loop_arguments(parts, log_arrays(parts, 1), 0, 1)):
+        with ProcessPoolExecutor(1, mp_context=multiprocessing.get_context("spawn")) as child:
+            controllers = child.submit(_compile_control, one, controller)
+            _compile_plant_side(parts)
+            controllers.result()
+    simulate(one, controller)
+
+
+def _cached(dispatcher, args: tuple) -> bool:
+    """Whether ``dispatcher`` is compiled for ``args`` in memory or in numba's cache: the
+    first thing its compile looks at (numba's private ``_cache``; if it moves, no)."""
+    try:
+        sig = tuple(numba.typeof(a) for a in args)
+        return sig in dispatcher.overloads or dispatcher._cache.load_overload(
+            sig, dispatcher.targetctx) is not None
+    except AttributeError:
+        return False
+
+
+def _compile_control(config: Config, controller: str) -> None:
+    """``control`` for the parts' types, by one call (in the child process)."""
+    parts = build(config, controller)
+    control(tuple(c.arrays for c in parts.ctrls), parts.meas, parts.plant.params.counts_per_rad,
+            np.zeros(2))
+
+
+def _compile_plant_side(parts) -> None:
+    """``sense`` and ``actuate`` for the parts' types, by one call of each."""
+    sim, cpr = parts.plant.sim, parts.plant.params.counts_per_rad
+    refs = (tuple(r.coef for r in parts.refs), tuple(r.table for r in parts.refs),
+            tuple(r.state for r in parts.refs))
+    sense(0, sim.ctrl_dt, parts.plant.arrays, parts.encoder.arrays, parts.faults.arrays, *refs,
+          parts.meas)
+    actuate(MJ_STEP, 0, cpr, sim.max_loop_gap, parts.plant.arrays, parts.faults.arrays,
+            tuple(c.arrays for c in parts.ctrls), log_arrays(parts, 1), parts.meas, np.zeros(2),
+            parts.rng)
