@@ -483,6 +483,14 @@ def best_trial(study):
     return min(done, key=lambda t: (t.value, t.number)) if done else None
 
 
+def nearest_ranking_trial(study):
+    """The finished trial whose ranking came nearest the thesis's at whatever fidelity it
+    reached (fewest inversions, then objective): the objective weighs the PI indices' size
+    too, so it need not be the best; the validation runs it in full as well."""
+    return min(finished(study), key=lambda t: (t.user_attrs["terms"]["inversions"],
+                                               t.user_attrs["terms"]["objective"], t.number))
+
+
 def constants_yaml(space: Space, params: dict[str, float], note: str) -> str:
     """A config file (usable with --config of the compare) of the base plus ``params``."""
     data: dict = {"compare": {"methods": list(METHODS), "seeds": 1}}
@@ -607,14 +615,20 @@ def write_validation(space: Space, study, out: Path, address: str | None,
         return None
     sets = {"a-priori": {c.key: c.prior for c in space.constants}} if with_prior else {}
     sets[f"best (trial {best.number})"] = best.params
+    nearest = nearest_ranking_trial(study)
+    if nearest.number != best.number:
+        duration, seeds = nearest.user_attrs["fidelity"][1:]
+        sets[f"fewest inversions (trial {nearest.number}, {nearest.user_attrs['terms']['inversions']} "
+             f"at {duration:g} s × {seeds})"] = nearest.params
     rows = validate(space, sets, out, address)
     write_csv(out / "validation.csv", rows, ["set", "case", *TERM_COLUMNS])
     constants = "\n".join(f"| {c.key} | [{c.low:g}, {c.high:g}]{' log' if c.log else ''} | "
-                          f"{c.prior:.4g} | {best.params[c.key]:.4g} |" for c in space.constants)
+                          + " | ".join(f"{p[c.key]:.4g}" for p in sets.values()) + " |"
+                          for c in space.constants)
     text = (f"# Calibration: validation\n\n{len(finished(study))} finished trials; best trial "
             f"{best.number}, objective {best.value:.4f}. Every case at {space.study.duration:g} s, "
             f"both motors; a cell is PI index / nodes (mean over seeds and motors).\n\n"
-            f"| constant | range | a-priori | best |\n|---|---|---|---|\n{constants}\n\n"
+            f"| constant | range | {' | '.join(sets)} |\n|---|---|{'---|' * len(sets)}\n{constants}\n\n"
             + validation_table(rows))
     write_text(out / "validation.md", text)
     return text
