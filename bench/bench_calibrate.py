@@ -4,7 +4,7 @@
                                     [--timeout S]
 
 Runs the study of experiments.calibrate (the default space: 20 s × 1 seed for every trial,
-60 s × 1 seed for the best third, 120 s × 3 seeds for the best ninth), then the held-out
+60 s × 1 seed for the best third, 120 s × 3 seeds for the best ninth, in batches of nine), then the held-out
 validation, timing each, and prints a table for docs/PERFORMANCE.md: trials per rung they
 ended at, runs and simulated seconds per rung, wall times, the machine's load. DIR must be
 new or empty (default: a temporary folder), so that every run is computed; the folder it

@@ -8,10 +8,12 @@ An Optuna study (TPE sampler, successive-halving pruner) over the constants of t
 file (default experiments/configs/calibrate.yaml). A trial runs every method of the
 thesis's table on the same constants through hdsim's batch runner on dask.distributed,
 first short and on one seed, at full length and on all K fit seeds (0..K−1) only if it is
-among the best third of its rung. Its objective: mean |ln(PI_sim/PI_thesis)| over the five
-methods + a node-count term over the four networks + a penalty per inversion of the
-thesis's ranking (+ one per method with a diverged run). The best set is then run on the
-held-out seeds and on random friction profiles the fit never saw, beside the a-priori set.
+among the best third of its rung, both of every trial so far and of its batch of nine.
+Its objective: mean |ln(PI_sim/PI_thesis)| over the five methods + a node-count term over
+the four networks + a penalty per inversion of the thesis's ranking (+ one per method with
+a diverged run). The best set is then run on the held-out seeds and on random friction
+profiles the fit never saw, beside the a-priori set (and the trial whose ranking came
+nearest the thesis's, if it is another).
 
 Writes under DIR (default results/calibrate/): study.log (Optuna's journal: a second call
 with a larger --trials continues it; Ctrl-C keeps every finished trial), trials.csv,
