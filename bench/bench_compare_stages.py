@@ -3,7 +3,8 @@
     python bench/bench_compare_stages.py [compare options…]
 
 Runs ``python -m experiments.compare`` in this process with the stage functions wrapped in
-timers and prints each stage's total. Warm numba cache unless NUMBA_CACHE_DIR says
+timers and prints each stage's total (``run_jobs`` holds the loading of the kernels and the
+per-method figures drawn while the other runs go on). Warm numba cache unless NUMBA_CACHE_DIR says
 otherwise; ``--out`` defaults to a temporary folder.
 """
 
@@ -19,8 +20,9 @@ import hdsim.sim.batch as batch  # noqa: E402
 import hdsim.viz.figures as figures  # noqa: E402
 import hdsim.viz.recording as recording  # noqa: E402
 
-STAGES = [(batch, "run_jobs"), (batch, "compile_kernels"), (figures, "all_figures"),
-          (figures, "pi_summary"), (recording, "open_recording"), (recording, "log_run")]
+STAGES = [(batch, "run_jobs"), (batch, "compile_kernels"), (figures, "method_figures"),
+          (figures, "comparison_figures"), (figures, "pi_summary"), (recording, "open_recording"),
+          (recording, "log_run")]
 
 
 def main() -> None:

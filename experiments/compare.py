@@ -135,14 +135,20 @@ def compare(config: Config, methods: list[str], seeds: int, out: Path, mode: str
             constants: Path | None = None) -> int:
     from hdsim.sim.batch import Job, run_jobs
     from hdsim.sim.io import write_text
-    from hdsim.viz.figures import all_figures, pi_summary
+    from hdsim.viz.figures import comparison_figures, method_figures, pi_summary
     from hdsim.viz.recording import log_run, open_recording
 
     base_seed = config.sim.seed
     keys = [(m, base_seed + k) for m in methods for k in range(seeds)]
     jobs = [Job(overlay(config, {"sim": {"seed": seed}}), m, out / "runs" / folder_name(m) / f"seed{seed}",
                 keep=seed == base_seed) for m, seed in keys]
-    results = run_jobs(jobs, out / "cache", "compare", workers, scheduler)
+    figures = out / "figures"
+
+    def draw(i, result):          # while the other runs go on
+        if jobs[i].keep:
+            method_figures(result.run, jobs[i].controller, figures)
+
+    results = run_jobs(jobs, out / "cache", "compare", workers, scheduler, on_result=draw)
     by_key = dict(zip(keys, results, strict=True))
 
     rows = table_rows({k: r.metrics for k, r in by_key.items()})
@@ -163,8 +169,8 @@ def compare(config: Config, methods: list[str], seeds: int, out: Path, mode: str
     write_text(out / "config.yaml", yaml.safe_dump(run_config, sort_keys=False))
 
     first = {m: by_key[(m, base_seed)].run for m in methods}
-    all_figures(first, out / "figures", THESIS)
-    pi_summary(rows, methods, THESIS, out / "figures" / "pi_index_summary.png")
+    comparison_figures(first, figures, THESIS)
+    pi_summary(rows, methods, THESIS, figures / "pi_index_summary.png")
     rec = open_recording(mode, url, out / "compare.rrd" if mode != "off" else None, methods,
                          config, "compare")
     if rec is not None:

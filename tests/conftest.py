@@ -25,3 +25,12 @@ def rng():
 def config(**sections):
     """The default configuration with some sections overridden."""
     return load_config(**sections)
+
+
+def default_sigint() -> None:
+    """preexec_fn of a child the test sends SIGINT: a shell's background job (``cmd &``
+    without job control, as CI may start the suite) ignores SIGINT, the child would inherit
+    that and Python would install no KeyboardInterrupt handler."""
+    import signal
+
+    signal.signal(signal.SIGINT, signal.SIG_DFL)

@@ -15,6 +15,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from conftest import default_sigint
 
 from hdsim import REPO_ROOT
 from hdsim.catalog import make_controller
@@ -384,7 +385,8 @@ def test_ctrl_c_during_a_run_keeps_what_was_simulated(tmp_path):
     out = tmp_path / "o"
     proc = subprocess.Popen([sys.executable, "-m", "hdsim", "run", "--controller", "fuzzy-wavelet",
                              "--duration", "600", "--rerun", "off", "--out", str(out)],
-                            cwd=REPO_ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+                            cwd=REPO_ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            preexec_fn=default_sigint)
     try:
         assert proc.stderr.readline().startswith("simulating")   # the loop is under way
         import time
@@ -556,3 +558,13 @@ def test_a_cold_compile_splits_the_loop_between_two_processes(tmp_path):
 
     assert counts() == ["1", "1", "0", "1"]    # control from the child, sense and advance here
     assert counts() == ["0", "0", "1", "0"]    # all of it from the cache
+
+
+def test_on_result_hears_of_every_job_once_the_cached_ones_first(tmp_path):
+    jobs = _jobs(tmp_path, keep=True, n=3)
+    cache = tmp_path / "cache"
+    batch.run_jobs(jobs[1:2], cache, "t")                    # job 1 is cached from here on
+    heard = []
+    results = batch.run_jobs(jobs, cache, "t", on_result=lambda i, r: heard.append((i, r.cached)))
+    assert heard == [(1, True), (0, False), (2, False)]
+    assert [r.cached for r in results] == [False, True, False]

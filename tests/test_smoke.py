@@ -9,6 +9,7 @@ from pathlib import Path
 
 import pyarrow.parquet as pq
 import pytest
+from conftest import default_sigint
 
 from hdsim import REPO_ROOT
 from hdsim.controllers.base import CONTROLLERS
@@ -146,7 +147,7 @@ def test_interrupted_compare_keeps_finished_runs_whole(tmp_path, sig):
     proc = subprocess.Popen([sys.executable, "-m", "experiments.compare", "--duration", "3",
                              "--out", str(out), "--rerun", "off", "--workers", "2"],
                             cwd=REPO_ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-                            text=True)
+                            text=True, preexec_fn=default_sigint)
     deadline = time.monotonic() + 240
     while not list(out.glob("runs/*/seed0/summary.json")) and time.monotonic() < deadline:
         time.sleep(0.1)

@@ -20,6 +20,7 @@ import logging
 import pickle
 import shutil
 import sys
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -115,8 +116,11 @@ def _run_job(job: Job, entry: Path) -> Result:
 
 
 def run_jobs(jobs: list[Job], cache: Path, desc: str, workers: int = 1,
-             scheduler: str | None = None) -> list[Result]:
-    """Results in job order, from the cache where possible."""
+             scheduler: str | None = None,
+             on_result: Callable[[int, Result], None] | None = None) -> list[Result]:
+    """Results in job order, from the cache where possible. ``on_result(i, result)`` is
+    called here for each job as soon as its result is there (the cached ones first), so
+    that work on finished runs overlaps the runs still under way."""
     entries = [cache / job_key(job) for job in jobs]
     for folder in [*entries, *(job.folder for job in jobs)]:
         remove_stale_temporaries(folder)
@@ -124,14 +128,19 @@ def run_jobs(jobs: list[Job], cache: Path, desc: str, workers: int = 1,
     todo = [i for i, r in enumerate(results) if r is None]
     print(f"{desc}: {len(jobs) - len(todo)} of {len(jobs)} runs already done, "
           f"{len(todo)} to run", file=sys.stderr)
+    done = on_result or (lambda i, result: None)
+    for i, r in enumerate(results):
+        if r is not None:
+            done(i, r)
     bar = tqdm(total=len(todo), desc=desc, unit="run", file=sys.stderr)
     try:
         if todo and (scheduler or workers > 1):
-            _distributed(jobs, entries, todo, results, bar, workers, scheduler)
+            _distributed(jobs, entries, todo, results, bar, workers, scheduler, done)
         else:
             for i in todo:
                 results[i] = _run_job(jobs[i], entries[i])
                 bar.update()
+                done(i, results[i])
     except KeyboardInterrupt:
         skipped = [f"{jobs[i].controller} seed {jobs[i].config.sim.seed}"   # runs that finished
                    for i, r in enumerate(results)                       # while cancelling count
@@ -151,7 +160,7 @@ def compile_kernels(jobs: list[Job]) -> None:
         compile_loop(next(job.config for job in jobs if job.controller == controller), controller)
 
 
-def _distributed(jobs, entries, todo, results, bar, workers, scheduler) -> None:
+def _distributed(jobs, entries, todo, results, bar, workers, scheduler, done) -> None:
     from distributed import Client, LocalCluster, as_completed
 
     compile_kernels([jobs[i] for i in todo])
@@ -166,8 +175,10 @@ def _distributed(jobs, entries, todo, results, bar, workers, scheduler) -> None:
         futures = {client.submit(_run_job, jobs[i], entries[i], pure=False): i for i in todo}
         try:
             for future in as_completed(futures):
-                results[futures[future]] = future.result()
+                i = futures[future]
+                results[i] = future.result()
                 bar.update()
+                done(i, results[i])
         finally:
             client.cancel(list(futures))
     finally:

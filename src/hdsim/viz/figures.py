@@ -241,19 +241,27 @@ def pi_summary(rows: list[dict], methods: list[str], thesis: dict, path: Path) -
     _save(fig, path)
 
 
-def all_figures(runs: dict[str, Run], folder: Path, thesis: dict | None = None) -> list[Path]:
+def method_figures(run: Run, name: str, folder: Path) -> list[Path]:
+    """The figures of one method's run: the parts of u, and where its network has nodes,
+    their positions and histograms."""
+    folder.mkdir(parents=True, exist_ok=True)
+    stem = folder_name(name)                     # a Python controller's spec holds / and :
+    made = [folder / f"u_parts_{stem}.png"]
+    input_parts(run, name, made[0])
+    if run.node_position_deg is not None and np.isfinite(run.node_position_deg).any():
+        made += [folder / f"node_positions_{stem}.png", folder / f"node_histograms_{stem}.png"]
+        node_positions(run, name, made[1])
+        node_histograms(run, name, made[2])
+    return made
+
+
+def comparison_figures(runs: dict[str, Run], folder: Path, thesis: dict | None = None) -> list[Path]:
+    """The figures that set the methods side by side: errors, node counts, learned f̂_p."""
     folder.mkdir(parents=True, exist_ok=True)
     made = [folder / "tracking_error.png", folder / "node_count.png",
             folder / "learned_friction.png"]
     tracking_errors(runs, made[0], thesis)
     node_counts(runs, made[1], thesis)
     learned_friction(runs, made[2])
-    for name, run in runs.items():
-        stem = folder_name(name)                 # a Python controller's spec holds / and :
-        input_parts(run, name, folder / f"u_parts_{stem}.png")
-        made.append(folder / f"u_parts_{stem}.png")
-        if run.node_position_deg is not None and np.isfinite(run.node_position_deg).any():
-            node_positions(run, name, folder / f"node_positions_{stem}.png")
-            node_histograms(run, name, folder / f"node_histograms_{stem}.png")
-            made += [folder / f"node_positions_{stem}.png", folder / f"node_histograms_{stem}.png"]
     return made
+
