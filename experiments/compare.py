@@ -37,6 +37,7 @@ from hdsim.cli import (
     parse_methods,
     section_methods,
     section_seeds,
+    signalled,
 )
 from hdsim.config import Config, read_yaml
 from hdsim.controllers.python_api import folder_name
@@ -147,6 +148,8 @@ def compare(config: Config, methods: list[str], seeds: int, out: Path, mode: str
     def draw(i, result):          # while the other runs go on
         if jobs[i].keep:
             method_figures(result.run, jobs[i].controller, figures)
+        if signalled():           # a Ctrl-C while drawing may have been lost in a finalizer
+            raise KeyboardInterrupt
 
     results = run_jobs(jobs, out / "cache", "compare", workers, scheduler, on_result=draw)
     by_key = dict(zip(keys, results, strict=True))

@@ -513,21 +513,50 @@ def test_the_fallback_mj_step_gives_the_compiled_paths_results(controller):
     assert math.isfinite(float(np.sum(series["e_counts"])))
 
 
-def test_kernels_are_compiled_here_before_the_workers_start(tmp_path, monkeypatch):
+def test_kernels_are_compiled_here_while_the_workers_start(tmp_path, monkeypatch):
+    """The cluster starts beside the compile (a thread), and no job goes out before the
+    compile is over; the local cluster has no dashboard."""
+    import threading
+
     import distributed
 
-    order = []
-    monkeypatch.setattr(batch, "compile_kernels", lambda jobs: order.append(
-        ("compile", sorted({j.controller for j in jobs}))))
+    events, started = [], threading.Event()
 
-    def cluster(**kwargs):
-        order.append(("cluster", kwargs["dashboard_address"], kwargs["scheduler_kwargs"]))
-        raise KeyboardInterrupt                      # enough: nothing is run
+    def compile_kernels(jobs):
+        events.append(("workers starting while compiling", started.wait(60)))
+        events.append(("compiled", sorted({j.controller for j in jobs})))
 
-    monkeypatch.setattr(distributed, "LocalCluster", cluster)
+    class Client:
+        def submit(self, *args, **kwargs):
+            events.append("submit")
+            raise KeyboardInterrupt                  # enough: nothing is run
+
+        def cancel(self, futures):
+            pass
+
+        def close(self):
+            events.append("closed")
+
+    def start(scheduler, workers):
+        started.set()
+        return None, Client()
+
+    monkeypatch.setattr(batch, "compile_kernels", compile_kernels)
+    monkeypatch.setattr(batch, "_start_cluster", start)
     with pytest.raises(KeyboardInterrupt):
         batch.run_jobs(_jobs(tmp_path, keep=False, n=2), tmp_path / "cache", "t", workers=2)
-    assert order == [("compile", ["pi"]), ("cluster", "127.0.0.1:0", {"dashboard": False})]
+    assert events == [("workers starting while compiling", True), ("compiled", ["pi"]), "submit",
+                      "closed"]
+
+    def cluster(**kwargs):
+        events.append(("cluster", kwargs["dashboard_address"], kwargs["scheduler_kwargs"]))
+        raise KeyboardInterrupt
+
+    monkeypatch.undo()
+    monkeypatch.setattr(distributed, "LocalCluster", cluster)
+    with pytest.raises(KeyboardInterrupt):
+        batch._start_cluster(None, 2)
+    assert events[-1] == ("cluster", "127.0.0.1:0", {"dashboard": False})
     real = []
     monkeypatch.undo()
     import hdsim.sim.compile as compile_
@@ -568,3 +597,25 @@ def test_on_result_hears_of_every_job_once_the_cached_ones_first(tmp_path):
     results = batch.run_jobs(jobs, cache, "t", on_result=lambda i, r: heard.append((i, r.cached)))
     assert heard == [(1, True), (0, False), (2, False)]
     assert [r.cached for r in results] == [False, True, False]
+
+
+def test_main_guard_takes_sigint_unless_it_was_ignored():
+    """SIGINT (where not ignored, as under nohup) and SIGTERM raise KeyboardInterrupt and
+    are remembered (``signalled``), so a Ctrl-C lost in a finalizer is still seen."""
+    from hdsim import cli
+
+    seen = []
+    term, intr = signal.getsignal(signal.SIGTERM), signal.getsignal(signal.SIGINT)
+    for before in (signal.SIG_IGN, signal.default_int_handler):
+        old = signal.signal(signal.SIGINT, before)
+        try:
+            cli.main_guard(lambda: seen.append(signal.getsignal(signal.SIGINT)) or 0)
+        finally:
+            signal.signal(signal.SIGINT, old)
+            signal.signal(signal.SIGTERM, term)
+    assert seen == [signal.SIG_IGN, cli._interrupt]
+    assert cli.main_guard(lambda: cli._interrupt(signal.SIGINT, None)) == 130
+    assert cli.signalled()
+    cli._SIGNALLED.clear()
+    signal.signal(signal.SIGTERM, term)
+    signal.signal(signal.SIGINT, intr)

@@ -168,8 +168,19 @@ def section_seeds(section: dict, name: str) -> int:
     return seeds
 
 
-def _terminate(signum, frame):
+_SIGNALLED: list[int] = []
+
+
+def _interrupt(signum, frame):
+    _SIGNALLED.append(signum)
     raise KeyboardInterrupt
+
+
+def signalled() -> bool:
+    """Whether SIGINT or SIGTERM came since ``main_guard`` started. The KeyboardInterrupt it
+    raised can be lost: raised inside a finalizer (a figure's, say), Python only prints it;
+    code that runs long Python work between waits asks this after it."""
+    return bool(_SIGNALLED)
 
 
 @contextmanager
@@ -189,7 +200,9 @@ def stop_on_signals():
 def main_guard(body: Callable[[], int]) -> int:
     """Run ``body``; a configuration or usage problem prints one line and returns 2; Ctrl-C
     or SIGTERM stops it with every finished file whole (they are written atomically)."""
-    signal.signal(signal.SIGTERM, _terminate)
+    signal.signal(signal.SIGTERM, _interrupt)
+    if signal.getsignal(signal.SIGINT) is signal.default_int_handler:   # not where ignored (nohup)
+        signal.signal(signal.SIGINT, _interrupt)
     try:
         return body()
     except (ConfigError, UsageError, UnknownNameError) as exc:

@@ -15,12 +15,14 @@ skipped ones are listed.
 from __future__ import annotations
 
 import hashlib
+import importlib
 import json
 import logging
 import pickle
 import shutil
 import sys
 from collections.abc import Callable
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -161,16 +163,19 @@ def compile_kernels(jobs: list[Job]) -> None:
 
 
 def _distributed(jobs, entries, todo, results, bar, workers, scheduler, done) -> None:
-    from distributed import Client, LocalCluster, as_completed
+    from distributed import as_completed
 
-    compile_kernels([jobs[i] for i in todo])
-    # the scheduler always serves HTTP (8787 unless told): a free port on localhost, no
-    # dashboard on it, so a busy 8787 gives no warning
-    cluster = None if scheduler else LocalCluster(
-        n_workers=min(workers, len(todo)), threads_per_worker=1, processes=True,
-        dashboard_address="127.0.0.1:0", scheduler_kwargs={"dashboard": False},
-        silence_logs=logging.ERROR)
-    client = Client(scheduler or cluster, timeout=SCHEDULER_TIMEOUT_S)
+    # the workers start (and import hdsim) while the loop compiles here: a cold compile
+    # leaves a core idle for a while (sim/compile.py), a warm one is a load of 1–2 s
+    with ThreadPoolExecutor(1) as starter:
+        starting = starter.submit(_start_cluster, scheduler, min(workers, len(todo)))
+        try:
+            compile_kernels([jobs[i] for i in todo])
+        except BaseException:
+            if starting.exception() is None:
+                _close(*starting.result())
+            raise
+        cluster, client = starting.result()
     try:
         futures = {client.submit(_run_job, jobs[i], entries[i], pure=False): i for i in todo}
         try:
@@ -182,6 +187,26 @@ def _distributed(jobs, entries, todo, results, bar, workers, scheduler, done) ->
         finally:
             client.cancel(list(futures))
     finally:
-        client.close()
-        if cluster is not None:
-            cluster.close()
+        _close(cluster, client)
+
+
+def _close(cluster, client) -> None:
+    client.close()
+    if cluster is not None:
+        cluster.close()
+
+
+def _start_cluster(scheduler: str | None, workers: int):
+    """(the LocalCluster or None, a Client of it or of ``scheduler``), every worker with
+    hdsim imported."""
+    from distributed import Client, LocalCluster
+
+    # the scheduler always serves HTTP (8787 unless told): a free port on localhost, no
+    # dashboard on it, so a busy 8787 gives no warning
+    cluster = None if scheduler else LocalCluster(
+        n_workers=workers, threads_per_worker=1, processes=True,
+        dashboard_address="127.0.0.1:0", scheduler_kwargs={"dashboard": False},
+        silence_logs=logging.ERROR)
+    client = Client(scheduler or cluster, timeout=SCHEDULER_TIMEOUT_S)
+    client.run(importlib.import_module, __name__)
+    return cluster, client
