@@ -601,7 +601,8 @@ def test_on_result_hears_of_every_job_once_the_cached_ones_first(tmp_path):
 
 def test_main_guard_takes_sigint_unless_it_was_ignored():
     """SIGINT (where not ignored, as under nohup) and SIGTERM raise KeyboardInterrupt and
-    are remembered (``signalled``), so a Ctrl-C lost in a finalizer is still seen."""
+    are remembered (``signalled``), so a Ctrl-C lost in a finalizer, or turned into another
+    error by numba stopped mid-compile, still ends as an interrupt (exit code 130)."""
     from hdsim import cli
 
     seen = []
@@ -616,6 +617,13 @@ def test_main_guard_takes_sigint_unless_it_was_ignored():
     assert seen == [signal.SIG_IGN, cli._interrupt]
     assert cli.main_guard(lambda: cli._interrupt(signal.SIGINT, None)) == 130
     assert cli.signalled()
+
+    def numba_stopped_mid_compile():
+        raise RuntimeError("no compiled object yet")
+
+    assert cli.main_guard(numba_stopped_mid_compile) == 130      # after a signal: interrupted
     cli._SIGNALLED.clear()
+    with pytest.raises(RuntimeError):                           # without one: a bug, raised
+        cli.main_guard(numba_stopped_mid_compile)
     signal.signal(signal.SIGTERM, term)
     signal.signal(signal.SIGINT, intr)

@@ -209,5 +209,10 @@ def main_guard(body: Callable[[], int]) -> int:
         print(f"error: {exc}", file=sys.stderr)
         return EXIT_USAGE
     except KeyboardInterrupt:
-        print("interrupted: finished runs are kept, nothing half-written", file=sys.stderr)
-        return 130
+        pass
+    except Exception:
+        if not signalled():
+            raise
+        # else the interrupt surfaced as another error (numba stopped in the middle of a compile)
+    print("interrupted: finished runs are kept, nothing half-written", file=sys.stderr)
+    return 130

@@ -11,7 +11,6 @@ plant) here; then ``advance`` here, which loads both from the cache (docs/PERFOR
 from __future__ import annotations
 
 import multiprocessing
-from concurrent.futures import ProcessPoolExecutor
 
 import numba
 import numpy as np
@@ -28,10 +27,19 @@ def compile_loop(config: Config, controller: str) -> None:
     one = overlay(config, {"sim": {"duration": config.sim.ctrl_dt}})
     parts = build(one, controller)
     if not _cached(advance, loop_arguments(parts, log_arrays(parts, 1), 0, 1)):
-        with ProcessPoolExecutor(1, mp_context=multiprocessing.get_context("spawn")) as child:
-            controllers = child.submit(_compile_control, one, controller)
+        child = multiprocessing.get_context("spawn").Process(
+            target=_compile_control, args=(one, controller), name="hdsim compile", daemon=True)
+        child.start()
+        try:
             _compile_plant_side(parts)
-            controllers.result()
+            child.join()
+        finally:
+            if child.is_alive():          # Ctrl-C here: the child's compile is not waited for
+                child.terminate()
+                child.join()
+        if child.exitcode != 0:
+            raise RuntimeError(f"compiling the controllers' kernels in a child process failed "
+                               f"(exit code {child.exitcode}; its traceback is above)")
     simulate(one, controller)
 
 
