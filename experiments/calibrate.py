@@ -385,8 +385,9 @@ def run_study(space: Space, trials: int, out: Path, address: str | None, batch: 
     among the best ⌊n/rf⌋ (at least one) of the n of its batch at that rung: the budget the
     fidelities were laid out for. The pruner alone promotes more as TPE improves (a new trial
     is more often among the best so far): 16 of the first 40 trials ran at full fidelity
-    (docs/PERFORMANCE.md). Trial 0, the a-priori set, always runs at full fidelity: it is
-    what the best set is compared with."""
+    (docs/PERFORMANCE.md). The a-priori set (trial 0, or the trial that re-runs it after an
+    interruption) always runs at full fidelity: it is what the best set is compared with. A
+    last batch smaller than a bracket still sends its best trial up if the pruner keeps it."""
     from optuna.trial import TrialState
 
     study = open_study(space, out)
@@ -395,6 +396,7 @@ def run_study(space: Space, trials: int, out: Path, address: str | None, batch: 
     rungs = space.rungs
     rf = space.study.reduction_factor
     batch = max(batch, rf ** (len(rungs) - 1))
+    prior = {c.key: c.prior for c in space.constants}   # trial 0's, or its re-run's
     stop = math.inf if timeout is None else time.monotonic() + timeout
     while len(finished(study)) < trials:
         if time.monotonic() > stop:
@@ -420,8 +422,8 @@ def run_study(space: Space, trials: int, out: Path, address: str | None, batch: 
                         continue
                     t.report(terms["objective"], step=rf**r)
                     kept.append((t.should_prune(), terms["objective"], t, terms))
-                apriori = [t for _, _, t, _ in kept if t.number == 0]
-                kept = [k for k in kept if k[2].number != 0]
+                apriori = [t for _, _, t, _ in kept if t.params == prior]
+                kept = [k for k in kept if k[2].params != prior]
                 in_bracket = max(1, len(kept) // rf)
                 ranked = sorted(kept, key=lambda k: (k[0], k[1]))       # the pruner's keeps first
                 alive = apriori + [t for pruned, _, t, _ in ranked[:in_bracket] if not pruned]
@@ -618,7 +620,7 @@ def write_validation(space: Space, study, out: Path, address: str | None,
     sets = {"a-priori": {c.key: c.prior for c in space.constants}} if with_prior else {}
     sets[f"best (trial {best.number})"] = best.params
     nearest = nearest_ranking_trial(study)
-    if nearest.number != best.number:
+    if nearest.params not in sets.values() and nearest.params != best.params:
         duration, seeds = nearest.user_attrs["fidelity"][1:]
         sets[f"fewest inversions (trial {nearest.number}, {nearest.user_attrs['terms']['inversions']} "
              f"at {duration:g} s × {seeds})"] = nearest.params
@@ -648,7 +650,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--timeout", type=float,
                         help="start no new trials after this many seconds (default: none)")
     parser.add_argument("--best-only", action="store_true",
-                        help="validate the best set only, not the a-priori one beside it (half the runs)")
+                        help="validate without the a-priori set beside the best (and nearest-ranking) one")
 
     def body() -> int:
         args = parser.parse_args(argv)

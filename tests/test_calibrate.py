@@ -247,3 +247,13 @@ def test_each_batch_sends_at_most_one_in_rf_of_its_trials_up_a_rung(tmp_path, mo
     second = [t for t in trials if t.number >= 9]
     best = min(second, key=lambda t: t.params["adaptive.k_sl"])
     assert rung[best.number] == max(rung[t.number] for t in second)
+
+
+def test_nearest_ranking_trial_is_the_fewest_inversions_then_the_objective(monkeypatch):
+    def trial(number, inversions, objective):
+        return SimpleNamespace(number=number, params={"x": number},
+                               user_attrs={"terms": {"inversions": inversions, "objective": objective}})
+
+    trials = [trial(0, 3, 8.0), trial(1, 1, 9.0), trial(2, 0, 9.5), trial(3, 0, 9.1), trial(4, 2, 7.0)]
+    monkeypatch.setattr(calibrate, "finished", lambda study: trials)
+    assert calibrate.nearest_ranking_trial(None).number == 3

@@ -559,24 +559,21 @@ def test_kernels_are_compiled_here_while_the_workers_start(tmp_path, monkeypatch
     assert events[-1] == ("cluster", "127.0.0.1:0", {"dashboard": False})
     real = []
     monkeypatch.undo()
-    import hdsim.sim.compile as compile_
-
-    monkeypatch.setattr(compile_, "simulate", lambda config, controller: real.append(
-        (controller, config.sim.duration)))
+    monkeypatch.setattr(batch, "compile_loop", lambda config, controller: real.append(controller))
     batch.compile_kernels(_jobs(tmp_path, keep=False, n=2))
-    assert real == [("pi", 0.001)]                   # one sample, once per controller
+    assert real == ["pi"]                            # once per controller
 
 
 @pytest.mark.slow
 def test_a_cold_compile_splits_the_loop_between_two_processes(tmp_path):
     """From an empty numba cache: a child process compiles ``control`` while this one
     compiles the plant side, then ``advance`` here loads ``control`` from the cache; a
-    second process then loads the whole loop."""
+    second process finds the whole loop in the cache and compiles nothing."""
     code = ("import hdsim.catalog\nfrom hdsim.config import Config\nfrom hdsim.sim import loop\n"
             "from hdsim.sim.compile import compile_loop\nif __name__ == '__main__':\n"
             "    compile_loop(Config(), 'pi')\n"
             "    print(len(loop.control.stats.cache_hits), len(loop.sense.stats.cache_misses), "
-            "len(loop.advance.stats.cache_hits), len(loop.advance.stats.cache_misses))\n")
+            "len(loop.actuate.stats.cache_misses), len(loop.advance.stats.cache_misses))\n")
     env = {**os.environ, "NUMBA_CACHE_DIR": str(tmp_path / "numba")}
 
     def counts():
@@ -585,8 +582,8 @@ def test_a_cold_compile_splits_the_loop_between_two_processes(tmp_path):
         assert proc.returncode == 0, proc.stderr
         return proc.stdout.split()
 
-    assert counts() == ["1", "1", "0", "1"]    # control from the child, sense and advance here
-    assert counts() == ["0", "0", "1", "0"]    # all of it from the cache
+    assert counts() == ["1", "1", "1", "1"]    # control from the child; sense, actuate, advance here
+    assert counts() == ["0", "0", "0", "0"]    # in the cache: nothing compiled, nothing loaded
 
 
 def test_on_result_hears_of_every_job_once_the_cached_ones_first(tmp_path):
@@ -618,12 +615,17 @@ def test_main_guard_takes_sigint_unless_it_was_ignored():
     assert cli.main_guard(lambda: cli._interrupt(signal.SIGINT, None)) == 130
     assert cli.signalled()
 
-    def numba_stopped_mid_compile():
+    def numba_stopped_mid_compile(signalled: bool):
+        if signalled:
+            try:
+                cli._interrupt(signal.SIGINT, None)
+            except KeyboardInterrupt:
+                pass                                            # lost inside numba's compile
         raise RuntimeError("no compiled object yet")
 
-    assert cli.main_guard(numba_stopped_mid_compile) == 130      # after a signal: interrupted
+    assert cli.main_guard(lambda: numba_stopped_mid_compile(True)) == 130   # interrupted
+    with pytest.raises(RuntimeError):             # no signal in this call (each starts afresh)
+        cli.main_guard(lambda: numba_stopped_mid_compile(False))
     cli._SIGNALLED.clear()
-    with pytest.raises(RuntimeError):                           # without one: a bug, raised
-        cli.main_guard(numba_stopped_mid_compile)
     signal.signal(signal.SIGTERM, term)
     signal.signal(signal.SIGINT, intr)

@@ -200,8 +200,10 @@ def stop_on_signals():
 def main_guard(body: Callable[[], int]) -> int:
     """Run ``body``; a configuration or usage problem prints one line and returns 2; Ctrl-C
     or SIGTERM stops it with every finished file whole (they are written atomically)."""
+    _SIGNALLED.clear()
     signal.signal(signal.SIGTERM, _interrupt)
-    if signal.getsignal(signal.SIGINT) is signal.default_int_handler:   # not where ignored (nohup)
+    # not where SIGINT is ignored (a background job of a non-interactive shell)
+    if signal.getsignal(signal.SIGINT) is signal.default_int_handler:
         signal.signal(signal.SIGINT, _interrupt)
     try:
         return body()

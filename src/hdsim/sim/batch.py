@@ -166,16 +166,15 @@ def _distributed(jobs, entries, todo, results, bar, workers, scheduler, done) ->
     from distributed import as_completed
 
     # the workers start (and import hdsim) while the loop compiles here: a cold compile
-    # leaves a core idle for a while (sim/compile.py), a warm one is a load of 1–2 s
+    # leaves a core idle for a while (sim/compile.py), a warm one is a check of the cache
     with ThreadPoolExecutor(1) as starter:
         starting = starter.submit(_start_cluster, scheduler, min(workers, len(todo)))
         try:
             compile_kernels([jobs[i] for i in todo])
-        except BaseException:
-            if starting.exception() is None:
-                _close(*starting.result())
+            cluster, client = starting.result()
+        except BaseException:              # Ctrl-C or a failed compile: close it once it is up
+            starting.add_done_callback(_close_started)
             raise
-        cluster, client = starting.result()
     try:
         futures = {client.submit(_run_job, jobs[i], entries[i], pure=False): i for i in todo}
         try:
@@ -188,6 +187,11 @@ def _distributed(jobs, entries, todo, results, bar, workers, scheduler, done) ->
             client.cancel(list(futures))
     finally:
         _close(cluster, client)
+
+
+def _close_started(starting) -> None:
+    if starting.exception() is None:
+        _close(*starting.result())
 
 
 def _close(cluster, client) -> None:

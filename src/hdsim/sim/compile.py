@@ -2,7 +2,7 @@
 
 numba compiles ``sim.loop.advance`` and every kernel under it on the first run after an
 edit or an install (37 s on this machine, one core) and caches them; a dask worker then loads
-them in about 0.2 s instead of compiling the same kernels beside the others. Cold, the loop's
+them (0.2–1 s) instead of compiling the same kernels beside the others. Cold, the loop's
 two halves compile at the same time: ``control`` (every controller kernel and structural
 rule, about half of it) in a child process, ``sense`` and ``actuate`` (encoder, faults,
 plant) here; then ``advance`` here, which loads both from the cache (docs/PERFORMANCE.md).
@@ -11,6 +11,7 @@ plant) here; then ``advance`` here, which loads both from the cache (docs/PERFOR
 from __future__ import annotations
 
 import multiprocessing
+import signal
 
 import numba
 import numpy as np
@@ -23,23 +24,25 @@ from hdsim.sim.simulator import build, log_arrays, loop_arguments, simulate
 
 
 def compile_loop(config: Config, controller: str) -> None:
-    """Have numba's cache hold the loop for ``controller``'s types (its run of one sample)."""
+    """Have numba's cache hold the loop for ``controller``'s types (its run of one sample);
+    nothing to do, and nothing loaded here, where it holds it already."""
     one = overlay(config, {"sim": {"duration": config.sim.ctrl_dt}})
     parts = build(one, controller)
-    if not _cached(advance, loop_arguments(parts, log_arrays(parts, 1), 0, 1)):
-        child = multiprocessing.get_context("spawn").Process(
-            target=_compile_control, args=(one, controller), name="hdsim compile", daemon=True)
-        child.start()
-        try:
-            _compile_plant_side(parts)
+    if _cached(advance, loop_arguments(parts, log_arrays(parts, 1), 0, 1)):
+        return
+    child = multiprocessing.get_context("spawn").Process(
+        target=_compile_control, args=(one, controller), name="hdsim compile", daemon=True)
+    child.start()
+    try:
+        _compile_plant_side(parts)
+        child.join()
+    finally:
+        if child.is_alive():              # Ctrl-C here: the child's compile is not waited for
+            child.terminate()
             child.join()
-        finally:
-            if child.is_alive():          # Ctrl-C here: the child's compile is not waited for
-                child.terminate()
-                child.join()
-        if child.exitcode != 0:
-            raise RuntimeError(f"compiling the controllers' kernels in a child process failed "
-                               f"(exit code {child.exitcode}; its traceback is above)")
+    if child.exitcode != 0:
+        raise RuntimeError(f"compiling the controllers' kernels in a child process failed "
+                           f"(exit code {child.exitcode}; its traceback is above)")
     simulate(one, controller)
 
 
@@ -55,7 +58,9 @@ def _cached(dispatcher, args: tuple) -> bool:
 
 
 def _compile_control(config: Config, controller: str) -> None:
-    """``control`` for the parts' types, by one call (in the child process)."""
+    """``control`` for the parts' types, by one call (in the child process, which leaves
+    Ctrl-C to the parent: it terminates the child)."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
     parts = build(config, controller)
     control(tuple(c.arrays for c in parts.ctrls), parts.meas, parts.plant.params.counts_per_rad,
             np.zeros(2))
