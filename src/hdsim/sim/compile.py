@@ -18,7 +18,6 @@ import numpy as np
 
 from hdsim.config import Config
 from hdsim.params import overlay
-from hdsim.plant.model import MJ_STEP
 from hdsim.sim.loop import actuate, advance, control, sense
 from hdsim.sim.simulator import build, log_arrays, loop_arguments, simulate
 
@@ -28,13 +27,14 @@ def compile_loop(config: Config, controller: str) -> None:
     nothing to do, and nothing loaded here, where it holds it already."""
     one = overlay(config, {"sim": {"duration": config.sim.ctrl_dt}})
     parts = build(one, controller)
-    if _cached(advance, loop_arguments(parts, log_arrays(parts, 1), 0, 1)):
+    args = loop_arguments(parts, log_arrays(parts, 1), 0, 1)
+    if _cached(advance, args):
         return
     child = multiprocessing.get_context("spawn").Process(
         target=_compile_control, args=(one, controller), name="hdsim compile", daemon=True)
     child.start()
     try:
-        _compile_plant_side(parts)
+        _compile_plant_side(args)
         child.join()
     finally:
         if child.is_alive():              # Ctrl-C here: the child's compile is not waited for
@@ -66,13 +66,9 @@ def _compile_control(config: Config, controller: str) -> None:
             np.zeros(2))
 
 
-def _compile_plant_side(parts) -> None:
-    """``sense`` and ``actuate`` for the parts' types, by one call of each."""
-    sim, cpr = parts.plant.sim, parts.plant.params.counts_per_rad
-    refs = (tuple(r.coef for r in parts.refs), tuple(r.table for r in parts.refs),
-            tuple(r.state for r in parts.refs))
-    sense(0, sim.ctrl_dt, parts.plant.arrays, parts.encoder.arrays, parts.faults.arrays, *refs,
-          parts.meas)
-    actuate(MJ_STEP, 0, cpr, sim.max_loop_gap, parts.plant.arrays, parts.faults.arrays,
-            tuple(c.arrays for c in parts.ctrls), log_arrays(parts, 1), parts.meas, np.zeros(2),
-            parts.rng)
+def _compile_plant_side(args: tuple) -> None:
+    """``sense`` and ``actuate`` for the types of ``advance``'s arguments, by one call of each."""
+    (mj_step, _, _, k, _, dt, cpr, max_gap, plant, encoder, faults, ref_coef, ref_table,
+     ref_state, ctrls, log, meas, rng) = args
+    sense(k, dt, plant, encoder, faults, ref_coef, ref_table, ref_state, meas)
+    actuate(mj_step, k, cpr, max_gap, plant, faults, ctrls, log, meas, np.zeros(2), rng)
