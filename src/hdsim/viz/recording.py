@@ -171,7 +171,7 @@ def blueprint(layouts: dict[str, Layout], arm_bounds: tuple, duration: float,
                                    column_shares=[0.9, 1.3, 1.3], name=name))
     tab = list(layouts).index(active) if active else 0
     return rrb.Blueprint(rrb.Tabs(*tabs, active_tab=tab),
-                         rrb.TimePanel(state="collapsed", play_state="following"),
+                         rrb.TimePanel(state="collapsed"),
                          rrb.BlueprintPanel(state="collapsed"), rrb.SelectionPanel(state="collapsed"),
                          auto_layout=False, auto_views=False)
 
