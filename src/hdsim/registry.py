@@ -7,10 +7,10 @@ import importlib
 import math
 import pkgutil
 import zlib
-from collections.abc import Callable, Iterator
+from collections.abc import Callable, Iterable, Iterator
 from typing import Generic, TypeVar
 
-from numba import njit
+from hdsim.jit import kernel
 
 T = TypeVar("T")
 
@@ -73,10 +73,11 @@ def import_modules(package, but: str) -> None:
 class KernelRegistry:
     """Compiled kernels by name, from which a dispatch over ``kind`` is generated.
 
-    ``add(name, args)`` registers an ``@njit`` function that takes the arguments ``args`` (a
-    subset of the registry's ``args``, in that order). numba cannot call a function looked up
-    at run time, so ``dispatch`` writes the chain of ``if kind == …`` a hand-written dispatch
-    would be, over everything registered, and compiles it: a new kernel needs no edit there.
+    ``add(name, args)`` registers a ``@kernel`` (or numba ``@njit``) function that takes the
+    arguments ``args`` (a subset of the registry's ``args``, in that order). numba cannot call
+    a function looked up at run time, so ``dispatch`` writes the chain of ``if kind == …`` a
+    hand-written dispatch would be, over everything registered, and compiles it: a new kernel
+    needs no edit there.
     """
 
     def __init__(self, what: str, args: tuple[str, ...]):
@@ -102,6 +103,9 @@ class KernelRegistry:
 
         return decorator
 
+    def names(self) -> list[str]:
+        return sorted(self._items)
+
     def items(self) -> list[tuple[str, int, Callable, tuple[str, ...]]]:
         return [(name, *self._items[name]) for name in sorted(self._items)]
 
@@ -110,6 +114,15 @@ class KernelRegistry:
         kernel, args = self._items[self._kinds[values[0].kind]][1:]
         named = dict(zip(self.args, values, strict=True))
         return kernel(*(named[a] for a in args))
+
+    def compile(self, *arg_types, names: Iterable[str] | None = None) -> None:
+        """The kernels registered as ``names`` (default: all) compiled for the numba types
+        ``arg_types`` of the dispatch's arguments, as the dispatch calls them (numba caches
+        them)."""
+        types = dict(zip(self.args, arg_types, strict=True))
+        for name in self._items if names is None else names:
+            _, compiled, args = self._items[name]
+            compiled.compile(tuple(types[a] for a in args))
 
     def dispatch(self, function: str, otherwise: str, doc: str) -> tuple[Callable, str]:
         """``function(*args)`` compiled by numba, and its source: the kernel of
@@ -125,4 +138,4 @@ class KernelRegistry:
         exec(compile(source, f"<hdsim generated {function}>", "exec"), scope)
         step = scope[function]
         step.__doc__ = doc
-        return njit(step), source
+        return kernel(step, cache=False, inline=True), source

@@ -5,11 +5,11 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from numba import njit
 
 from hdsim.controllers import network as nw
 from hdsim.controllers.base import ADAPTIVE, KERNELS, U_A, U_K, U_SL, Controller, ControllerArrays, M
 from hdsim.controllers.network import Network, projection
+from hdsim.jit import kernel
 from hdsim.params import bounded, positive
 from hdsim.plant.params import IDENTIFIED_C_P, IDENTIFIED_J_P
 from hdsim.structural.kernel import rule_step
@@ -105,7 +105,7 @@ class AdaptiveController(Controller):
 
 
 @KERNELS.add("adaptive")
-@njit(cache=True)
+@kernel
 def adaptive_step(c: ControllerArrays, t: float, x: float, v: float, x_m: float, v_m: float,
                   a_m: float) -> float:
     """One sample of eqs (24)–(31) and the structural rule; returns DAC volts."""

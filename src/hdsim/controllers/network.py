@@ -20,9 +20,9 @@ import math
 from typing import NamedTuple
 
 import numpy as np
-from numba import njit
 
 from hdsim.controllers.bases import NodeBasis
+from hdsim.jit import kernel
 
 TWO_PI = 2.0 * math.pi
 EVENT_FIELDS = ("t_s", "node", "change", "position_deg", "level", "reason")
@@ -149,12 +149,12 @@ class Network:
         self.drain()
 
 
-@njit(cache=True)
+@kernel
 def column_index(points: int, x: float) -> int:
     return int(round(x * (points / TWO_PI))) % points
 
 
-@njit(cache=True)
+@kernel
 def regressor(net: NetworkArrays, points: int, x: float, v: float):
     """Ψ(x, ẋ) of every node: the angle column at x, times the velocity column at ẋ
     when the basis has a velocity factor (into the work row ``psi``)."""
@@ -172,7 +172,7 @@ def regressor(net: NetworkArrays, points: int, x: float, v: float):
     return out
 
 
-@njit(cache=True)
+@kernel
 def value(net: NetworkArrays, psi) -> float:
     """f̂_p = Ĉ_0 + Σ α_i Ĉ_i Ψ_i where Ψ = psi (eq 9; α_i ∈ [0, 1], and α_i = 1 gives
     the thesis's sum bit for bit)."""
@@ -183,13 +183,13 @@ def value(net: NetworkArrays, psi) -> float:
     return net.c0[0] + total
 
 
-@njit(cache=True)
+@kernel
 def projection(x: float, y: float, z: float) -> float:
     """℘(x, y, z) of eq (31): x unless y is at its bound ±z and x pushes it outward."""
     return x if abs(y) < z or (y >= z and x < 0.0) or (y <= -z and x > 0.0) else 0.0
 
 
-@njit(cache=True)
+@kernel
 def adapt(net: NetworkArrays, psi, gradient: float, gain: float) -> None:
     """Ĉ_i += gain·℘(gradient·Ψ_i, Ĉ_i, C̄_i) for every entered node, then clip (eqs 30, 31)."""
     for i in range(net.weights.shape[0]):
@@ -199,7 +199,7 @@ def adapt(net: NetworkArrays, psi, gradient: float, gain: float) -> None:
             net.weights[i] = min(max(w, -z), z)
 
 
-@njit(cache=True)
+@kernel
 def _log(net: NetworkArrays, t: float, i: int, change: int, reason: int) -> None:
     row = net.n_events[0]
     net.events[row, 0] = t
@@ -209,7 +209,7 @@ def _log(net: NetworkArrays, t: float, i: int, change: int, reason: int) -> None
     net.n_events[0] = row + 1
 
 
-@njit(cache=True)
+@kernel
 def enter(net: NetworkArrays, i: int, t: float, reason: int) -> None:
     """Add node i with Ĉ_i = 0 (5.1)."""
     net.weights[i] = 0.0
@@ -219,7 +219,7 @@ def enter(net: NetworkArrays, i: int, t: float, reason: int) -> None:
     _log(net, t, i, 1, reason)
 
 
-@njit(cache=True)
+@kernel
 def retire(net: NetworkArrays, i: int, t: float, reason: int) -> None:
     """Node i leaves, its weight stops adapting and returns to 0."""
     if net.active[i]:
@@ -230,13 +230,13 @@ def retire(net: NetworkArrays, i: int, t: float, reason: int) -> None:
     net.weights[i] = 0.0
 
 
-@njit(cache=True)
+@kernel
 def set_active(net: NetworkArrays, i: int, on: bool, t: float, reason: int) -> None:
     """α_i ← 1 or 0."""
     set_alpha(net, i, 1.0 if on else 0.0, t, reason)
 
 
-@njit(cache=True)
+@kernel
 def set_alpha(net: NetworkArrays, i: int, alpha: float, t: float, reason: int) -> None:
     """α_i ← alpha ∈ [0, 1], logging when the node joins (α_i > 0) or leaves (α_i = 0)."""
     on = alpha > 0.0

@@ -6,10 +6,10 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from numba import njit
 
 from hdsim.controllers.base import KERNELS, OPEN_LOOP, U_K, Controller, ControllerArrays
 from hdsim.controllers.network import no_network
+from hdsim.jit import kernel
 from hdsim.params import ConfigError, bounded, positive
 from hdsim.structural.rules import STATIC, rule_arrays
 
@@ -51,7 +51,7 @@ def waveform(p: OpenLoopParams, t: float) -> float:
     return waveform_value(_par(p, 1.0), np.array(p.levels, float), t)
 
 
-@njit(cache=True)
+@kernel
 def waveform_value(par, levels, t: float) -> float:
     kind, amplitude, offset = par[WAVEFORM], par[AMPLITUDE], par[OFFSET]
     if kind == STEPS:
@@ -77,7 +77,7 @@ class OpenLoop(Controller):
 
 
 @KERNELS.add("openloop", ("c", "t"))
-@njit(cache=True)
+@kernel
 def openloop_step(c: ControllerArrays, t: float) -> float:
     c.state[U_K] = c.par[GAIN] * waveform_value(c.par, c.levels, t)
     return c.state[U_K]

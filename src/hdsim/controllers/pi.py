@@ -18,11 +18,11 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from numba import njit
 from scipy.optimize import brentq
 
 from hdsim.controllers.base import KERNELS, PID, U_K, Controller, ControllerArrays
 from hdsim.controllers.network import no_network
+from hdsim.jit import kernel
 from hdsim.params import bounded
 from hdsim.plant.params import IDENTIFIED_C_P, IDENTIFIED_J_P
 from hdsim.structural.rules import STATIC, rule_arrays
@@ -90,7 +90,7 @@ class PIDController(Controller):
 
 
 @KERNELS.add("pid", ("c", "x", "v", "x_m", "v_m"))
-@njit(cache=True)
+@kernel
 def pid_step(c: ControllerArrays, x: float, v: float, x_m: float, v_m: float) -> float:
     p, st = c.par, c.state
     e, e_dot = x - x_m, v - v_m

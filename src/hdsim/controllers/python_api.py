@@ -35,10 +35,10 @@ from pathlib import Path
 from typing import NamedTuple
 
 import numpy as np
-from numba import njit
 
 from hdsim.controllers.base import KERNELS, U_K, Controller, ControllerArrays, kind_of
 from hdsim.controllers.network import no_network
+from hdsim.jit import kernel
 from hdsim.params import ConfigError
 from hdsim.structural.rules import STATIC, rule_arrays
 
@@ -72,7 +72,7 @@ class PythonController:
 
 
 @KERNELS.add("python", ("c",))
-@njit(cache=True)
+@kernel
 def python_step(c: ControllerArrays) -> float:
     """The volts the Python controller left in c.state this sample."""
     return c.state[U_K]

@@ -7,9 +7,9 @@ import math
 from dataclasses import dataclass, field
 
 import numpy as np
-from numba import njit
 from scipy.linalg import expm
 
+from hdsim.jit import kernel
 from hdsim.params import ConfigError, bounded, positive
 
 KINDS = ("triangle", "tip-path")
@@ -94,7 +94,7 @@ class ReferenceModel:
         return reference_sample(self.coef, self.table, self.state, t)
 
 
-@njit(cache=True)
+@kernel
 def triangle_wave(coef, t: float) -> float:
     amplitude, period, dwell = coef[1], coef[2], coef[12]
     ramp = 0.25 * (period - 2.0 * dwell)            # time from 0 to a peak
@@ -110,7 +110,7 @@ def triangle_wave(coef, t: float) -> float:
     return coef[0] * amplitude * r
 
 
-@njit(cache=True)
+@kernel
 def reference_r(coef, table, t: float) -> float:
     """r at time t: the triangle, or the periodic table of r every dt/2 when it has rows."""
     if table.shape[0] == 0:
@@ -118,7 +118,7 @@ def reference_r(coef, table, t: float) -> float:
     return table[int(round(t / (0.5 * coef[5]))) % table.shape[0]]
 
 
-@njit(cache=True)
+@kernel
 def reference_sample(coef, table, state, t: float) -> tuple[float, float, float]:
     """(x_m, ẋ_m, ẍ_m) at time t, then advance ``state`` one sample."""
     w, z, dt = coef[3], coef[4], coef[5]

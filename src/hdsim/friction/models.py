@@ -13,9 +13,9 @@ from dataclasses import dataclass, field
 from typing import NamedTuple
 
 import numpy as np
-from numba import njit
 
 from hdsim.friction.profiles import Profile, ProfileParams, make_profile, profile_value
+from hdsim.jit import kernel
 from hdsim.params import ConfigError, bounded, positive
 from hdsim.registry import Registry
 
@@ -114,7 +114,7 @@ class LuGre(FrictionModel):
     kind = LUGRE
 
 
-@njit(cache=True)
+@kernel
 def _coulomb(fr: FrictionArrays, q: float, v: float) -> float:
     """f_p(q) in N·m; with ripple_speed_gain a ≠ 0, mean + (f_p(q) − mean)(1 + a·tanh(v/v_c))."""
     p = fr.par
@@ -125,14 +125,14 @@ def _coulomb(fr: FrictionArrays, q: float, v: float) -> float:
     return f * p[VOLT_TO_TORQUE]
 
 
-@njit(cache=True)
+@kernel
 def _stribeck(fr: FrictionArrays, q: float, v: float) -> float:
     p = fr.par
     return _coulomb(fr, q, v) * (1.0 + (p[STATIC_RATIO] - 1.0)
                               * math.exp(-((v / p[STRIBECK_VELOCITY]) ** 2)))
 
 
-@njit(cache=True)
+@kernel
 def friction_level(fr: FrictionArrays, q, v, out) -> None:
     """MuJoCo frictionloss (N·m) per joint for the next control period (0 for LuGre)."""
     for j in range(q.shape[0]):
@@ -146,7 +146,7 @@ def friction_level(fr: FrictionArrays, q, v, out) -> None:
                 out[j] *= fr.par[STATIC_RATIO]
 
 
-@njit(cache=True)
+@kernel
 def lugre_torque(fr: FrictionArrays, q, v, dt: float, out) -> None:
     """LuGre torque (N·m) per joint over one substep of dt (s), advancing z exactly."""
     s0, s1 = fr.par[SIGMA_0], fr.par[SIGMA_1]

@@ -10,8 +10,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from numba import njit
 
+from hdsim.jit import kernel
 from hdsim.params import ConfigError, bounded
 from hdsim.registry import Registry
 
@@ -79,7 +79,7 @@ class Profile:
         return np.zeros(0) if self.samples is None else self.samples
 
 
-@njit(cache=True)
+@kernel
 def profile_value(q: float, mean: float, a, b, samples) -> float:
     """f_p(q) (V): periodic linear interpolation of samples taken at q = 2πk/K if there
     are any, else mean + Σ a_n cos(n q) + b_n sin(n q)."""
@@ -96,7 +96,7 @@ def profile_value(q: float, mean: float, a, b, samples) -> float:
     return total
 
 
-@njit(cache=True)
+@kernel
 def _profile_values(q, mean, a, b, samples, out) -> None:
     for i in range(q.shape[0]):
         out[i] = profile_value(q[i], mean, a, b, samples)

@@ -6,7 +6,8 @@ import math
 from typing import NamedTuple
 
 import numpy as np
-from numba import njit
+
+from hdsim.jit import kernel
 
 
 def counts_of(q: np.ndarray, counts_per_rev: int) -> np.ndarray:
@@ -61,7 +62,7 @@ class Encoder:
         return count, vel
 
 
-@njit(cache=True)
+@kernel
 def encoder_read(enc: EncoderArrays, q, t, count_out, vel_out) -> None:
     """Counts and velocity (rad/s) of shaft angles q (rad) at time t into the outputs."""
     pitch, dt, switch, timeout, per_rad = enc.par[0], enc.par[1], enc.par[2], enc.par[3], enc.par[4]
@@ -85,7 +86,7 @@ def encoder_read(enc: EncoderArrays, q, t, count_out, vel_out) -> None:
     enc.t_prev[0] = t
 
 
-@njit(cache=True)
+@kernel
 def _edges(enc: EncoderArrays, j, moved, q0, q1, t) -> None:
     pitch, t_prev = enc.par[0], enc.t_prev[0]
     direction = 1.0 if moved > 0 else -1.0

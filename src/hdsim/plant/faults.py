@@ -15,8 +15,8 @@ from dataclasses import dataclass
 from typing import NamedTuple
 
 import numpy as np
-from numba import njit
 
+from hdsim.jit import kernel
 from hdsim.params import ConfigError, bounded, positive
 from hdsim.plant.plant import END_EFFECTOR
 
@@ -76,12 +76,12 @@ class Faults:
         faults_change_plant(self.arrays, t, plant.arrays)
 
 
-@njit(cache=True)
+@kernel
 def _window(par, t: float) -> bool:
     return par[START] <= t < par[START] + par[DURATION]
 
 
-@njit(cache=True)
+@kernel
 def faults_sense(f: FaultArrays, t: float, count, vel) -> None:
     """The encoder reading the controllers see, in place of count and vel."""
     for i in range(f.par.shape[0]):
@@ -97,7 +97,7 @@ def faults_sense(f: FaultArrays, t: float, count, vel) -> None:
             vel[j] = 0.0
 
 
-@njit(cache=True)
+@kernel
 def faults_actuate(f: FaultArrays, t: float, u) -> None:
     """The DAC command that reaches the plant, in place of u."""
     for i in range(f.par.shape[0]):
@@ -109,7 +109,7 @@ def faults_actuate(f: FaultArrays, t: float, u) -> None:
             u[j] = st[HELD_U]
 
 
-@njit(cache=True)
+@kernel
 def faults_change_plant(f: FaultArrays, t: float, plant) -> None:
     """Once per fault, at its start: the resistance step or the payload (plant: a PlantArrays)."""
     for i in range(f.par.shape[0]):

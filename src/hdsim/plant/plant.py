@@ -16,10 +16,10 @@ from typing import NamedTuple
 
 import mujoco
 import numpy as np
-from numba import njit
 
 from hdsim.friction import FrictionModel, FrictionParams, make_friction
 from hdsim.friction.models import LUGRE, friction_level, lugre_torque
+from hdsim.jit import kernel
 from hdsim.params import ConfigError, bounded, positive
 from hdsim.plant.model import MJ_STEP, load_model, step_handles
 from hdsim.plant.params import PlantParams
@@ -163,26 +163,26 @@ class Plant:
         plant_step(MJ_STEP, self.arrays, np.asarray(u_dac, float), self.rng)
 
 
-@njit(cache=True)
+@kernel
 def dac(par, u: float) -> float:
     """The MultiQ D/A (6.1): u (V) clipped to ±dac_limit and quantized to dac_bits."""
     lim, lsb = par[DAC_LIMIT], par[DAC_LSB]
     return round(min(max(u, -lim), lim) / lsb) * lsb
 
 
-@njit(cache=True)
+@kernel
 def amplifier(par, v_dac: float) -> float:
     """The amplifier (6.1): gain 3, saturating at ±22.76 V."""
     return min(max(par[AMP_GAIN] * v_dac, -par[AMP_LIMIT]), par[AMP_LIMIT])
 
 
-@njit(cache=True)
+@kernel
 def resistances(pl: PlantArrays) -> np.ndarray:
     """R = R_0 · scale · (1 + ρ) of both motors, Ω (2.3)."""
     return pl.par[R0] * pl.resistance_scale * (1.0 + pl.rho)
 
 
-@njit(cache=True)
+@kernel
 def write_electrics(pl: PlantArrays) -> None:
     """Eq (2) in MuJoCo's elements: actuator gain K_m/R, rotor damping b + K_m K_b/R."""
     p = pl.par
@@ -192,14 +192,14 @@ def write_electrics(pl: PlantArrays) -> None:
         pl.dof_damping[pl.ids[ROTOR_DOF + j]] = p[VISCOUS] + p[KM] * p[KB] / r
 
 
-@njit(cache=True)
+@kernel
 def _rotor_state(pl: PlantArrays, q, v) -> None:
     for j in range(2):
         q[j] = pl.qpos[pl.ids[ROTOR_QPOS + j]]
         v[j] = pl.qvel[pl.ids[ROTOR_DOF + j]]
 
 
-@njit(cache=True)
+@kernel
 def _command(pl: PlantArrays, u_dac) -> None:
     """DAC and amplifier (6.1) of the commands u_dac (V) onto MuJoCo's controls."""
     for j in range(2):
@@ -207,7 +207,7 @@ def _command(pl: PlantArrays, u_dac) -> None:
         pl.ctrl[pl.ids[ACTUATOR + j]] = pl.v_applied[j]
 
 
-@njit(cache=True)
+@kernel
 def plant_step(mj_step, pl: PlantArrays, u_dac, rng) -> None:
     """One control period: the last period's command for the computation delay (6.2.3),
     then u_dac (V), through the input chain, friction and MuJoCo substeps, then the next
@@ -240,7 +240,7 @@ def plant_step(mj_step, pl: PlantArrays, u_dac, rng) -> None:
         pl.rho[j] = min(max(rho, -RHO_LIMIT), RHO_LIMIT)
 
 
-@njit(cache=True)
+@kernel
 def loop_gap(pl: PlantArrays) -> float:
     """Distance (m) between the two distal tips that the loop constraint joins, as of the
     last kinematics MuJoCo computed (the start of the last substep)."""

@@ -25,6 +25,7 @@ from hdsim.controllers.kernel import controller_step
 from hdsim.controllers.network import EVENT_BUFFER
 from hdsim.controllers.python_api import A_M, COUNT, V_M, VEL, X_M, Q, T
 from hdsim.controllers.reference import reference_sample
+from hdsim.jit import kernel
 from hdsim.plant.encoder import encoder_read
 from hdsim.plant.faults import faults_actuate, faults_change_plant, faults_sense
 from hdsim.plant.plant import ROTOR_DOF, ROTOR_QPOS, loop_gap, plant_step, resistances
@@ -52,7 +53,7 @@ class LogArrays(NamedTuple):
     counts: np.ndarray         # int64: snapshots taken, arm frames taken
 
 
-@njit(cache=True)
+@kernel
 def sense(k, dt, plant, encoder, faults, ref_coef, ref_table, ref_state, meas) -> None:
     """What the controllers see at sample k, into ``meas`` (``python_api``'s layout): the
     encoder reading with its faults and each motor's reference (x_m, ẋ_m, ẍ_m)."""
@@ -70,7 +71,7 @@ def sense(k, dt, plant, encoder, faults, ref_coef, ref_table, ref_state, meas) -
         meas[X_M + j], meas[V_M + j], meas[A_M + j] = x_m, v_m, a_m
 
 
-@njit(cache=True)
+@kernel(inline=True)
 def control(ctrls, meas, counts_per_rad, u) -> None:
     """Each motor's DAC volts into u."""
     pitch = 1.0 / counts_per_rad
@@ -79,7 +80,7 @@ def control(ctrls, meas, counts_per_rad, u) -> None:
                                meas[X_M + j], meas[V_M + j], meas[A_M + j])
 
 
-@njit(cache=True)
+@kernel
 def actuate(mj_step, k, counts_per_rad, max_gap, plant, faults, ctrls, log, meas, u, rng):
     """Log sample k, apply u to the plant for one period; returns (status, detail) of the
     divergence checks."""
@@ -92,7 +93,7 @@ def actuate(mj_step, k, counts_per_rad, max_gap, plant, faults, ctrls, log, meas
         s[X_M_COUNTS, k, j] = x_m * counts_per_rad
         s[U_K_V, k, j], s[U_A_V, k, j] = c.state[U_K], c.state[U_A]
         s[U_SL_V, k, j], s[M_SWITCH, k, j] = c.state[U_SL], c.state[M]
-        s[N_NODES, k, j] = np.count_nonzero(c.net.active)
+        s[N_NODES, k, j] = _count_nonzero(c.net.active)
         s[U_V, k, j] = u[j]
         s[X_COUNTS, k, j] = meas[COUNT + j]
         s[Q_M_RAD, k, j] = meas[Q + j]
@@ -101,10 +102,11 @@ def actuate(mj_step, k, counts_per_rad, max_gap, plant, faults, ctrls, log, meas
         s[RESISTANCE, k, j] = r[j]
     if log.snap_weights.shape[2] and k % log.every[0] == 0:
         n = log.counts[0]
-        for j in range(2):
-            log.snap_c0[n, j] = ctrls[j].net.c0[0]
-            log.snap_weights[n, j] = ctrls[j].net.weights
-            log.snap_active[n, j] = ctrls[j].net.active
+        for j in range(2):          # element by element, as below: numba's slice assignment
+            log.snap_c0[n, j] = ctrls[j].net.c0[0]          # costs 1.9 s of compile
+            for i in range(log.snap_weights.shape[2]):
+                log.snap_weights[n, j, i] = ctrls[j].net.weights[i]
+                log.snap_active[n, j, i] = ctrls[j].net.active[i]
         log.counts[0] = n + 1
     faults_change_plant(faults, t, plant)
     u_plant = u.copy()
@@ -114,12 +116,13 @@ def actuate(mj_step, k, counts_per_rad, max_gap, plant, faults, ctrls, log, meas
     if k % log.every[1] == 0:
         n = log.counts[1]
         for b in range(log.arm_ids.shape[0]):
-            log.arm_xyz[n, b] = plant.xpos[log.arm_ids[b]]
+            for i in range(3):
+                log.arm_xyz[n, b, i] = plant.xpos[log.arm_ids[b], i]
         log.counts[1] = n + 1
     return _divergence(plant, log.gap[k], max_gap, u, ctrls)
 
 
-@njit(cache=True)
+@njit(cache=True, no_cfunc_wrapper=True)
 def external_sample(mj_step, k, dt, counts_per_rad, max_gap, plant, encoder, faults, ref_coef,
                     ref_table, ref_state, ctrls, log, meas, u, rng):
     """Sample k with the volts already in the controllers' slots (``python_api.PythonMotor``),
@@ -131,7 +134,7 @@ def external_sample(mj_step, k, dt, counts_per_rad, max_gap, plant, encoder, fau
     return status, detail
 
 
-@njit(cache=True)
+@njit(cache=True, no_cfunc_wrapper=True)
 def advance(mj_step, callback, python, k, steps, dt, counts_per_rad, max_gap, plant, encoder,
             faults, ref_coef, ref_table, ref_state, ctrls, log, meas, rng):
     """Run samples k, k+1, … < steps, calling ``callback`` each sample if ``python``.
@@ -157,7 +160,17 @@ def advance(mj_step, callback, python, k, steps, dt, counts_per_rad, max_gap, pl
     return k, ENDED, 0
 
 
-@njit(cache=True)
+@kernel
+def _count_nonzero(x) -> int:
+    """np.count_nonzero(x) for a 1-D x, at a fifth of its compile."""
+    n = 0
+    for i in range(x.shape[0]):
+        if x[i] != 0:
+            n += 1
+    return n
+
+
+@kernel
 def _divergence(plant, gap, max_gap, u, ctrls):
     total = u[0] + u[1]                       # NaN and inf spread through sums
     for i in range(plant.qpos.shape[0]):

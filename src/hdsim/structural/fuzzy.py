@@ -7,8 +7,8 @@ inference per element, all in array operations.
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
 
+from hdsim.jit import kernel
 from hdsim.structural.tables import load_rule_set
 
 
@@ -50,7 +50,7 @@ def small_large(x, ab: tuple[float, float]) -> np.ndarray:
     return np.stack([small, 1.0 - small], axis=-1)
 
 
-@njit(cache=True)
+@kernel
 def _falling1(x: float, a: float, b: float) -> float:
     if b <= a:
         return 1.0 if x <= a else 0.0
@@ -58,7 +58,7 @@ def _falling1(x: float, a: float, b: float) -> float:
     return 0.0 if v < 0.0 else (1.0 if v > 1.0 else v)
 
 
-@njit(cache=True)
+@kernel
 def _triangle1(x: float, a: float, b: float, c: float) -> float:
     left = (x - a) / (b - a) if b > a else (1.0 if x >= b else 0.0)
     right = (c - x) / (c - b) if c > b else (1.0 if x <= b else 0.0)
@@ -66,21 +66,21 @@ def _triangle1(x: float, a: float, b: float, c: float) -> float:
     return v if v > 0.0 else 0.0
 
 
-@njit(cache=True)
+@kernel
 def _sml1(x: float, abc: np.ndarray, out: np.ndarray) -> None:
     out[0] = _falling1(x, abc[0], abc[1])
     out[1] = _triangle1(x, abc[0], abc[1], abc[2])
     out[2] = 1.0 - _falling1(x, abc[1], abc[2])
 
 
-@njit(cache=True)
+@kernel
 def _nzp1(x: float, ab: np.ndarray, out: np.ndarray) -> None:
     out[0] = _falling1(x, -ab[0], 0.0)
     out[1] = _triangle1(x, -ab[1], 0.0, ab[1])
     out[2] = 1.0 - _falling1(x, 0.0, ab[0])
 
 
-@njit(cache=True)
+@kernel
 def _strengths(table: np.ndarray, small_t: float, row: np.ndarray, col: np.ndarray,
                w: np.ndarray) -> None:
     """Per output set (−1, 0, +1): max over its rules of min over their antecedents."""
@@ -96,7 +96,7 @@ def _strengths(table: np.ndarray, small_t: float, row: np.ndarray, col: np.ndarr
         w[1] = small_t
 
 
-@njit(cache=True)
+@kernel
 def _cog(w: np.ndarray, universe: np.ndarray, output_mf: np.ndarray) -> float:
     """Centre of gravity of max_k min(w_k, μ_k(y)) over the sampled universe."""
     area = 0.0
@@ -112,7 +112,7 @@ def _cog(w: np.ndarray, universe: np.ndarray, output_mf: np.ndarray) -> float:
     return moment / area if area > 0.0 else 0.0
 
 
-@njit(cache=True)
+@kernel
 def _infer_many(table, small_t, mu_row, mu_col, universe, output_mf, out) -> None:
     w = np.empty(3)
     for n in range(out.shape[0]):
@@ -120,7 +120,7 @@ def _infer_many(table, small_t, mu_row, mu_col, universe, output_mf, out) -> Non
         out[n] = _cog(w, universe, output_mf)
 
 
-@njit(cache=True)
+@kernel
 def infer_crisp(table, elapsed, row_x, col_x, t_ab, row_abc, col_ab, universe, output_mf):
     """Fuzzify (t − t_α, row input, column input) and infer: the whole of FA1 in one call."""
     row = np.empty(3)
@@ -158,7 +158,7 @@ class Mamdani:
         return out.reshape(shape)
 
 
-@njit(cache=True)
+@kernel
 def _may_fire(table, output: int, row_x: float, row_abc, col_x: float, col_ab) -> bool:
     """False only if no rule of ``table`` with this output can have a strength > 0: each
     set is checked against a closed interval that contains where it is positive (no
@@ -174,7 +174,7 @@ def _may_fire(table, output: int, row_x: float, row_abc, col_x: float, col_ab) -
     return False
 
 
-@njit(cache=True)
+@kernel
 def _advance_node(i, t, dt, c, c_star, omega_integral, t_node, filter_gain) -> float:
     """One sample of node i's FA2 inputs: C_i* = C_i/(τs + 1) and the integral of
     |C_i − C_i*| behind ω_i (eq 50); returns the time since the node's last change (s)."""
@@ -183,7 +183,7 @@ def _advance_node(i, t, dt, c, c_star, omega_integral, t_node, filter_gain) -> f
     return t - t_node[i]
 
 
-@njit(cache=True)
+@kernel
 def fa2_flips(t, dt, weights, candidate, active, c_star, omega_integral, t_node, filter_gain,
               threshold, t_ab, omega_abc, nu_ab, table, universe, output_mf, flips) -> int:
     """FA2 (eq 50, table 4) for every entered node: advance C_i* and ω_i, infer Δα_i where
@@ -218,7 +218,7 @@ def fa2_flips(t, dt, weights, candidate, active, c_star, omega_integral, t_node,
     return count
 
 
-@njit(cache=True)
+@kernel
 def alpha_step(y: float, fade: float) -> float:
     """Change of α in one sample for the crisp output y ∈ [−1, 1] (soft rules): Round's
     dead zone |y| < ½ kept, then a rate rising linearly to 1/τ_α at |y| = 1, i.e.
@@ -228,7 +228,7 @@ def alpha_step(y: float, fade: float) -> float:
     return 2.0 * (y - min(max(y, -0.5), 0.5)) * fade
 
 
-@njit(cache=True)
+@kernel
 def fa2_rates(t, dt, weights, candidate, alpha, c_star, omega_integral, t_node, filter_gain,
               threshold, t_ab, omega_abc, nu_ab, table, universe, output_mf, fade, frontier,
               nodes, values) -> int:

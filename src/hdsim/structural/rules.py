@@ -21,10 +21,10 @@ from dataclasses import dataclass
 from typing import NamedTuple
 
 import numpy as np
-from numba import njit
 
 from hdsim.controllers import network as nw
 from hdsim.controllers.network import Network, NetworkArrays
+from hdsim.jit import kernel
 from hdsim.params import ConfigError, bounded, positive
 from hdsim.registry import KernelRegistry, Registry, kind_of
 from hdsim.structural.fuzzy import Mamdani, alpha_step, fa2_flips, fa2_rates, infer_crisp
@@ -226,13 +226,13 @@ class SannerRule(StructuralRule):
 
 
 @RULE_KERNELS.add("static", ())
-@njit(cache=True)
+@kernel
 def static_step() -> None:
     """A static network does not change."""
 
 
 @RULE_KERNELS.add("fuzzy")
-@njit(cache=True)
+@kernel
 def fuzzy_step(r: RuleArrays, net: NetworkArrays, t: float, e_counts: float, speed: float) -> None:
     """One sample of FA1 on each segment, then FA2, after the weights were updated; |e| =
     e_counts, |ẋ| = speed (rad/s)."""
@@ -245,7 +245,7 @@ def fuzzy_step(r: RuleArrays, net: NetworkArrays, t: float, e_counts: float, spe
             _fa2(r, net, t)
 
 
-@njit(cache=True)
+@kernel
 def _fa1(r: RuleArrays, net: NetworkArrays, t: float, e_counts: float, speed: float,
          seg: int) -> None:
     """FA1 on segment seg: α = |e|, β = δ − δ* (eq 48) and table 1 give Δ_N ∈ {−1, 0, +1}
@@ -288,7 +288,7 @@ def _fa1(r: RuleArrays, net: NetworkArrays, t: float, e_counts: float, speed: fl
         _count_changed(r, i, t)
 
 
-@njit(cache=True)
+@kernel
 def _fa1_enter(r: RuleArrays, net: NetworkArrays, t: float, seg: int) -> int:
     """The next node of segment seg's queue enters (α_i = 1, Ĉ_i = 0); returns it."""
     q, first = r.queue[seg], r.segments[seg, 0]
@@ -302,7 +302,7 @@ def _fa1_enter(r: RuleArrays, net: NetworkArrays, t: float, seg: int) -> int:
     return i
 
 
-@njit(cache=True)
+@kernel
 def _fa1_soft(r: RuleArrays, net: NetworkArrays, t: float, y: float, seg: int) -> None:
     """Soft FA1: α of the fading node moves by ``alpha_step``(y) (fade = 0: Round(y)). With no
     node fading, y > 0 enters the next queued node at α = 0 and y < 0 starts fading out the
@@ -337,7 +337,7 @@ def _fa1_soft(r: RuleArrays, net: NetworkArrays, t: float, y: float, seg: int) -
         nw.set_alpha(net, f, a, t, nw.FA1_ADD if a > net.alpha[f] else nw.FA1_REMOVE)
 
 
-@njit(cache=True)
+@kernel
 def _fa2(r: RuleArrays, net: NetworkArrays, t: float) -> None:
     """FA2: ω_i, ν_i (eq 50) and table 4 give Δα_i for every entered node."""
     t_ab, omega_abc, nu_ab = r.fa2_sets
@@ -352,7 +352,7 @@ def _fa2(r: RuleArrays, net: NetworkArrays, t: float) -> None:
         _count_changed(r, i, t)
 
 
-@njit(cache=True)
+@kernel
 def _fa2_soft(r: RuleArrays, net: NetworkArrays, t: float) -> None:
     """Soft FA2: table 4's crisp output is the rate of α_i; a node whose α_i reaches 0 or 1
     has changed (t_i^α, eq 50), and so has the node count."""
@@ -369,14 +369,14 @@ def _fa2_soft(r: RuleArrays, net: NetworkArrays, t: float) -> None:
             _count_changed(r, i, t)
 
 
-@njit(cache=True)
+@kernel
 def _node_changed(r: RuleArrays, i: int, t: float) -> None:
     """t_i^α ← t: ω_i restarts its average (eq 50); the filter C_i* runs on."""
     r.t_node[i] = t
     r.omega_integral[i] = 0.0
 
 
-@njit(cache=True)
+@kernel
 def _count_changed(r: RuleArrays, i: int, t: float) -> None:
     """The node count of node i's segment changed: t_α ← now, δ restarts (eq 48)."""
     st = r.state[r.owner[i]]
@@ -385,7 +385,7 @@ def _count_changed(r: RuleArrays, i: int, t: float) -> None:
 
 
 @RULE_KERNELS.add("sanner", ("r", "net", "t"))
-@njit(cache=True)
+@kernel
 def sanner_step(r: RuleArrays, net: NetworkArrays, t: float) -> None:
     """|Ĉ_i| at or above the threshold, or growing, keeps node i (1.4, 5)."""
     threshold = r.par[THRESHOLD]
