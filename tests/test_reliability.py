@@ -514,16 +514,18 @@ def test_the_fallback_mj_step_gives_the_compiled_paths_results(controller):
 
 
 def test_kernels_are_compiled_here_while_the_workers_start(tmp_path, monkeypatch):
-    """The cluster starts beside the compile (a thread), and no job goes out before the
-    compile is over; the local cluster has no dashboard."""
+    """The cluster starts (a thread) once the compile leaves a core free, and no job goes
+    out before the compile is over; the local cluster has no dashboard."""
     import threading
 
     import distributed
 
     events, started = [], threading.Event()
 
-    def compile_kernels(jobs):
-        events.append(("workers starting while compiling", started.wait(60)))
+    def compile_kernels(jobs, idle):
+        events.append(("workers starting before a core is free", started.wait(0.5)))
+        idle()
+        events.append(("workers starting once one is", started.wait(60)))
         events.append(("compiled", sorted({j.controller for j in jobs})))
 
     class Client:
@@ -545,8 +547,8 @@ def test_kernels_are_compiled_here_while_the_workers_start(tmp_path, monkeypatch
     monkeypatch.setattr(batch, "_start_cluster", start)
     with pytest.raises(KeyboardInterrupt):
         batch.run_jobs(_jobs(tmp_path, keep=False, n=2), tmp_path / "cache", "t", workers=2)
-    assert events == [("workers starting while compiling", True), ("compiled", ["pi"]), "submit",
-                      "closed"]
+    assert events == [("workers starting before a core is free", False),
+                      ("workers starting once one is", True), ("compiled", ["pi"]), "submit", "closed"]
 
     def cluster(**kwargs):
         events.append(("cluster", kwargs["dashboard_address"], kwargs["scheduler_kwargs"]))
@@ -559,20 +561,24 @@ def test_kernels_are_compiled_here_while_the_workers_start(tmp_path, monkeypatch
     assert events[-1] == ("cluster", "127.0.0.1:0", {"dashboard": False})
     real = []
     monkeypatch.undo()
-    monkeypatch.setattr(batch, "compile_loop", lambda config, controller: real.append(controller))
+    monkeypatch.setattr(batch, "compile_loop", lambda config, controller, idle: real.append(controller))
     batch.compile_kernels(_jobs(tmp_path, keep=False, n=2))
     assert real == ["pi"]                            # once per controller
 
 
 @pytest.mark.slow
 def test_a_cold_compile_splits_the_loop_between_two_processes(tmp_path):
-    """From an empty numba cache: a child process compiles ``control`` while this one
-    compiles the plant side, then ``advance`` here loads ``control`` from the cache; a
-    second process finds the whole loop in the cache and compiles nothing."""
-    code = ("import hdsim.catalog\nfrom hdsim.config import Config\nfrom hdsim.sim import loop\n"
+    """From an empty numba cache: a child process compiles the adaptive controller's kernel
+    while this one compiles the plant side, then ``advance`` here loads it from the cache; a
+    second process finds the whole loop in the cache and compiles nothing. Both say once
+    when a core is free: the first once the child is done, as ``advance`` starts."""
+    code = ("import multiprocessing\nimport hdsim.catalog\nfrom hdsim.config import Config\n"
+            "from hdsim.sim import loop\n"
+            "from hdsim.controllers.adaptive import adaptive_step\n"
             "from hdsim.sim.compile import compile_loop\nif __name__ == '__main__':\n"
-            "    compile_loop(Config(), 'pi')\n"
-            "    print(len(loop.control.stats.cache_hits), len(loop.sense.stats.cache_misses), "
+            "    compile_loop(Config(), 'pi',\n"
+            "                 lambda: print('idle', len(multiprocessing.active_children())))\n"
+            "    print(len(adaptive_step.stats.cache_hits), len(loop.sense.stats.cache_misses), "
             "len(loop.actuate.stats.cache_misses), len(loop.advance.stats.cache_misses))\n")
     env = {**os.environ, "NUMBA_CACHE_DIR": str(tmp_path / "numba")}
 
@@ -582,8 +588,8 @@ def test_a_cold_compile_splits_the_loop_between_two_processes(tmp_path):
         assert proc.returncode == 0, proc.stderr
         return proc.stdout.split()
 
-    assert counts() == ["1", "1", "1", "1"]    # control from the child; sense, actuate, advance here
-    assert counts() == ["0", "0", "0", "0"]    # in the cache: nothing compiled, nothing loaded
+    assert counts() == ["idle", "0", "1", "1", "1", "1"]  # adaptive_step from the child; sense,
+    assert counts() == ["idle", "0", "0", "0", "0", "0"]  # actuate, advance here; then nothing
 
 
 def test_on_result_hears_of_every_job_once_the_cached_ones_first(tmp_path):

@@ -154,26 +154,34 @@ def run_jobs(jobs: list[Job], cache: Path, desc: str, workers: int = 1,
     return results
 
 
-def compile_kernels(jobs: list[Job]) -> None:
+def compile_kernels(jobs: list[Job], idle: Callable[[], None] = lambda: None) -> None:
     """Compile the loop here, once for each controller of ``jobs`` (``sim.compile``): the
     workers then load the kernels from numba's cache instead of all compiling the same
-    ones at once."""
+    ones at once. ``idle()`` is called (at least once) when the compile leaves a core free."""
     for controller in dict.fromkeys(job.controller for job in jobs):
-        compile_loop(next(job.config for job in jobs if job.controller == controller), controller)
+        compile_loop(next(job.config for job in jobs if job.controller == controller), controller,
+                     idle)
 
 
 def _distributed(jobs, entries, todo, results, bar, workers, scheduler, done) -> None:
     from distributed import as_completed
 
-    # the workers start (and import hdsim) while the loop compiles here: a cold compile
-    # leaves a core idle for a while (sim/compile.py), a warm one is a check of the cache
+    # the workers start (and import hdsim) once the compile here leaves a core free: at once
+    # when the kernels are cached, else while the last kernel compiles on one core
     with ThreadPoolExecutor(1) as starter:
-        starting = starter.submit(_start_cluster, scheduler, min(workers, len(todo)))
+        starting = []
+
+        def start() -> None:
+            if not starting:
+                starting.append(starter.submit(_start_cluster, scheduler, min(workers, len(todo))))
+
         try:
-            compile_kernels([jobs[i] for i in todo])
-            cluster, client = starting.result()
+            compile_kernels([jobs[i] for i in todo], start)
+            start()
+            cluster, client = starting[0].result()
         except BaseException:              # Ctrl-C or a failed compile: close it once it is up
-            starting.add_done_callback(_close_started)
+            if starting:
+                starting[0].add_done_callback(_close_started)
             raise
     try:
         futures = {client.submit(_run_job, jobs[i], entries[i], pure=False): i for i in todo}

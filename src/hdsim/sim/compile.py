@@ -1,37 +1,48 @@
 """Compiling the loop once, before the workers start, in two processes at once.
 
 numba compiles ``sim.loop.advance`` and every kernel under it on the first run after an
-edit or an install (37 s on this machine, one core) and caches them; a dask worker then loads
-them (0.2–1 s) instead of compiling the same kernels beside the others. Cold, the loop's
-two halves compile at the same time: ``control`` (every controller kernel and structural
-rule, about half of it) in a child process, ``sense`` and ``actuate`` (encoder, faults,
-plant) here; then ``advance`` here, which loads both from the cache (docs/PERFORMANCE.md).
+edit or an install (16 s on this machine, one core; ``hdsim.jit`` says why no longer 37)
+and caches them; a dask worker then loads them (0.2–1 s) instead of compiling the same
+kernels beside the others. Cold, the loop's parts compile at the same time: the adaptive
+controller's kernel (the networks and structural rules under it, about half of the work) in
+a child process; ``sense``, ``actuate`` (encoder, faults, plant) and the other controllers'
+kernels here; then ``advance`` here, which loads them all from the cache and compiles on
+one core, the other one free for the workers to start (docs/PERFORMANCE.md).
 """
 
 from __future__ import annotations
 
 import multiprocessing
 import signal
+from collections.abc import Callable
 
 import numba
 import numpy as np
 
 from hdsim.config import Config
+from hdsim.controllers.base import KERNELS
 from hdsim.params import overlay
-from hdsim.sim.loop import actuate, advance, control, sense
+from hdsim.sim.loop import actuate, advance, sense
 from hdsim.sim.simulator import build, log_arrays, loop_arguments, simulate
 
+ADAPTIVE = "adaptive"            # the kernel with most of the controllers' code under it
+FLOATS = (numba.float64,) * 6     # t, x, v, x_m, v_m, a_m of controller_step
 
-def compile_loop(config: Config, controller: str) -> None:
+
+def compile_loop(config: Config, controller: str, idle: Callable[[], None] = lambda: None) -> None:
     """Have numba's cache hold the loop for ``controller``'s types (its run of one sample);
-    nothing to do, and nothing loaded here, where it holds it already."""
+    nothing to do, and nothing loaded here, where it holds it already. ``idle()`` is called
+    as soon as the compile leaves a core to other work: at once when the loop is cached,
+    else when ``advance`` is left to compile, on one core."""
     one = overlay(config, {"sim": {"duration": config.sim.ctrl_dt}})
     parts = build(one, controller)
     args = loop_arguments(parts, log_arrays(parts, 1), 0, 1)
     if _cached(advance, args):
+        idle()
         return
     child = multiprocessing.get_context("spawn").Process(
-        target=_compile_control, args=(one, controller), name="hdsim compile", daemon=True)
+        target=_compile_controllers, args=(numba.typeof(parts.ctrls[0].arrays),),
+        name="hdsim compile", daemon=True)       # its types: the arrays would block start()
     child.start()
     try:
         _compile_plant_side(args)
@@ -43,32 +54,40 @@ def compile_loop(config: Config, controller: str) -> None:
     if child.exitcode != 0:
         raise RuntimeError(f"compiling the controllers' kernels in a child process failed "
                            f"(exit code {child.exitcode}; its traceback is above)")
+    idle()
     simulate(one, controller)
 
 
 def _cached(dispatcher, args: tuple) -> bool:
-    """Whether ``dispatcher`` is compiled for ``args`` in memory or in numba's cache: the
-    first thing its compile looks at (numba's private ``_cache``; if it moves, no)."""
+    """Whether ``dispatcher`` is compiled for ``args`` in memory or in numba's cache index
+    (without loading it: numba's private ``_cache``; if that moves, no)."""
     try:
         sig = tuple(numba.typeof(a) for a in args)
-        return sig in dispatcher.overloads or dispatcher._cache.load_overload(
-            sig, dispatcher.targetctx) is not None
+        cache = dispatcher._cache
+        return sig in dispatcher.overloads or cache._index_key(
+            sig, dispatcher.targetctx.codegen()) in cache._cache_file._load_index()
     except AttributeError:
         return False
 
 
-def _compile_control(config: Config, controller: str) -> None:
-    """``control`` for the parts' types, by one call (in the child process, which leaves
-    Ctrl-C to the parent: it terminates the child)."""
+def _compile_controllers(ctrl_type) -> None:
+    """The adaptive controller's kernel, the networks and structural rules under it, for
+    ``ctrl_type``, the numba type of a motor's controller arrays (in the child process, which
+    leaves Ctrl-C to the parent: it terminates the child)."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)
-    parts = build(config, controller)
-    control(tuple(c.arrays for c in parts.ctrls), parts.meas, parts.plant.params.counts_per_rad,
-            np.zeros(2))
+    KERNELS.compile(ctrl_type, *FLOATS, names=[ADAPTIVE])
 
 
 def _compile_plant_side(args: tuple) -> None:
-    """``sense`` and ``actuate`` for the types of ``advance``'s arguments, by one call of each."""
+    """``sense`` and ``actuate`` for the types of ``advance``'s arguments."""
     (mj_step, _, _, k, _, dt, cpr, max_gap, plant, encoder, faults, ref_coef, ref_table,
      ref_state, ctrls, log, meas, rng) = args
-    sense(k, dt, plant, encoder, faults, ref_coef, ref_table, ref_state, meas)
-    actuate(mj_step, k, cpr, max_gap, plant, faults, ctrls, log, meas, np.zeros(2), rng)
+    _compile(sense, k, dt, plant, encoder, faults, ref_coef, ref_table, ref_state, meas)
+    _compile(actuate, mj_step, k, cpr, max_gap, plant, faults, ctrls, log, meas, np.zeros(2), rng)
+    KERNELS.compile(numba.typeof(ctrls[0]), *FLOATS, names=[n for n in KERNELS.names() if n != ADAPTIVE])
+
+
+def _compile(kernel, *args) -> None:
+    """``kernel`` compiled for the types of ``args`` as compiled code calls it (a call from
+    Python would compile its twin, ``hdsim.jit``)."""
+    kernel.compile(tuple(numba.typeof(a) for a in args))
