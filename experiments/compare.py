@@ -19,7 +19,6 @@ from pathlib import Path
 
 import numpy as np
 import yaml
-from scipy import stats
 
 import hdsim.catalog  # noqa: F401  (registers the controllers)
 from hdsim.cli import (
@@ -190,6 +189,8 @@ def compare(config: Config, methods: list[str], seeds: int, out: Path, mode: str
 def seed_statistics(rows: list[dict], methods: list[str]) -> str:
     """Mean and 95 % confidence interval over seeds of the PI index (mean of both motors),
     and a paired t-test across seeds between neighbours in the resulting ranking."""
+    from scipy import stats  # 0.5 s: here, not in every worker (which imports this module)
+
     per_seed = {m: {} for m in methods}
     for r in rows:
         per_seed[r["method"]].setdefault(r["seed"], []).append(r["pi_index"])

@@ -16,7 +16,6 @@ from pathlib import Path
 from hdsim.params import ConfigError, short
 from hdsim.registry import UnknownNameError
 from hdsim.sim.batch import SCHEDULER_TIMEOUT_S
-from hdsim.viz.recording import parse_mode
 
 EXIT_USAGE = 2
 
@@ -121,6 +120,8 @@ def parse_methods(text: str) -> list[str]:
 
 def check_common(args) -> tuple[str, str | None]:
     """--duration and --out, then the --rerun mode and URL."""
+    from hdsim.viz.recording import parse_mode  # rerun, 0.25 s: not for every worker's import
+
     check_duration_out(args)
     try:
         return parse_mode(args.rerun)
