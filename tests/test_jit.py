@@ -1,6 +1,10 @@
 """``hdsim.jit.kernel``: numba-compiled without Python wrappers, callable from Python through
 its twin, compiled once per argument type."""
 
+import os
+import subprocess
+import sys
+
 from numba import njit
 
 from hdsim.jit import kernel
@@ -28,3 +32,54 @@ def test_a_kernel_has_no_python_wrapper_and_its_twin_serves_python():
     assert _wrapped(_scale) == [False]                # one signature for the constants 1, -1, 2
     assert _wrapped(_scale.from_python) == [True]
     assert _scale.from_python.py_func.__qualname__ == "_scale_from_python"   # its own cache files
+
+
+def test_keyword_arguments_from_python():
+    assert _scale(2.0, s=4) == 8.0
+
+
+MODULE = """
+from numba import njit
+from hdsim.jit import kernel
+
+@kernel
+def scale(x, s):
+    return x * s
+
+@njit(cache=True)
+def twice(x):
+    return scale(x, 2)
+"""
+
+RUN = """
+import sys
+from numba import types
+sys.path.insert(0, sys.argv[1])
+from mod import scale, twice
+from hdsim.sim.compile import _cached
+print(_cached(twice, (1.0,)), end=" ")
+scale.compile((types.float64, types.int64))
+print(twice(1.0), scale(2.0, 3), len(scale.stats.cache_hits),
+      len(scale.from_python.stats.cache_hits))
+"""
+
+
+def test_kernel_and_twin_cache_apart_and_a_missing_data_file_is_not_cached(tmp_path):
+    """In numba's cache, a kernel and its twin have files of their own that a second process
+    loads; ``compile._cached`` says "cached" only where the index's data file is there."""
+    (tmp_path / "mod.py").write_text(MODULE)
+    env = {**os.environ, "NUMBA_CACHE_DIR": str(tmp_path / "numba")}
+
+    def run():
+        proc = subprocess.run([sys.executable, "-c", RUN, str(tmp_path)], capture_output=True,
+                              text=True, env=env, timeout=300)
+        assert proc.returncode == 0, proc.stderr
+        return proc.stdout.split()
+
+    assert run() == ["False", "2.0", "6.0", "0", "0"]
+    assert run() == ["True", "2.0", "6.0", "1", "1"]
+    files = sorted(p.name for p in (tmp_path / "numba").rglob("*.nbi"))
+    assert any("scale_from_python" in f for f in files) and any(".scale-" in f for f in files)
+    for data in (tmp_path / "numba").rglob("mod.twice-*.nbc"):
+        data.unlink()
+    assert run()[0] == "False"

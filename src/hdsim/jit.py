@@ -4,10 +4,12 @@ numba gives every function it compiles two wrappers so that Python can call it: 
 unboxes each argument from its Python object (for a kernel taking the plant's thirty arrays,
 ten times the kernel's own code) and one for C. Inside the compiled loop nothing goes
 through them, yet LLVM optimizes and emits both for every kernel, and again in every caller
-that links it: about a quarter of a cold compile (docs/PERFORMANCE.md). A ``@kernel`` is
-compiled without them for the compiled code that calls it; called from Python (the parts'
-classes, the tests, the environment) it runs a twin of the same function compiled with
-them, made on the first such call and cached in files of its own.
+that links it. A ``@kernel`` is compiled without them for the compiled code that calls it;
+called from Python (the parts' classes, the tests, the environment) it runs a twin of the
+same function compiled with them, made on the first such call and cached in files of its
+own. With the thin dispatches inlined and a few slice assignments written as loops, a cold
+compile of the loop takes 29 s of one core instead of 52 (docs/PERFORMANCE.md, "The first
+compare").
 """
 
 from __future__ import annotations
@@ -40,12 +42,14 @@ class Kernel(CPUDispatcher):
             self._from_python = njit(cache=not isinstance(self._cache, NullCache))(twin)
         return self._from_python
 
-    def __call__(self, *args):
-        return self.from_python(*args)
+    def __call__(self, *args, **kws):
+        return self.from_python(*args, **kws)
 
     def get_call_template(self, args, kws):
         """As numba's, for the arguments' types without their constant values: numba would
-        compile ``f(x, 1)`` and ``f(x, -1)`` once each."""
+        compile ``f(x, 1)`` and ``f(x, -1)`` once each. So a kernel cannot need an argument's
+        value at compile time (``numba.literally``, a mixed tuple indexed by an argument):
+        use ``@njit`` for such a function."""
         return super().get_call_template([types.unliteral(a) for a in args],
                                          {k: types.unliteral(v) for k, v in kws.items()})
 

@@ -111,9 +111,9 @@ class KernelRegistry:
 
     def call(self, *values):
         """The kernel of ``values[0].kind`` called from Python on the dispatch's arguments."""
-        kernel, args = self._items[self._kinds[values[0].kind]][1:]
+        compiled, args = self._items[self._kinds[values[0].kind]][1:]
         named = dict(zip(self.args, values, strict=True))
-        return kernel(*(named[a] for a in args))
+        return compiled(*(named[a] for a in args))
 
     def compile(self, *arg_types, names: Iterable[str] | None = None) -> None:
         """The kernels registered as ``names`` (default: all) compiled for the numba types
@@ -128,7 +128,7 @@ class KernelRegistry:
         """``function(*args)`` compiled by numba, and its source: the kernel of
         ``args[0].kind``; ``otherwise`` (an expression) for a kind not registered. Not cached
         itself (it has no source file): the cached function that calls it inlines it."""
-        names = {f"_k{i}": kernel for i, (_, _, kernel, _) in enumerate(self.items())}
+        names = {f"_k{i}": compiled for i, (_, _, compiled, _) in enumerate(self.items())}
         lines = [f"def {function}({', '.join(self.args)}):", f"    kind = {self.args[0]}.kind"]
         for i, (name, kind, _, args) in enumerate(self.items()):
             lines += [f"    if kind == {kind}:   # {name}", f"        return _k{i}({', '.join(args)})"]

@@ -219,6 +219,11 @@ def _start_cluster(scheduler: str | None, workers: int):
         n_workers=workers, threads_per_worker=1, processes=True,
         dashboard_address="127.0.0.1:0", scheduler_kwargs={"dashboard": False},
         silence_logs=logging.ERROR)
-    client = Client(scheduler or cluster, timeout=SCHEDULER_TIMEOUT_S)
-    client.run(importlib.import_module, __name__)
+    try:
+        client = Client(scheduler or cluster, timeout=SCHEDULER_TIMEOUT_S)
+        client.run(importlib.import_module, __name__)
+    except BaseException:
+        if cluster is not None:
+            cluster.close()
+        raise
     return cluster, client

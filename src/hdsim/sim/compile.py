@@ -1,8 +1,8 @@
 """Compiling the loop once, before the workers start, in two processes at once.
 
 numba compiles ``sim.loop.advance`` and every kernel under it on the first run after an
-edit or an install (16 s on this machine, one core; ``hdsim.jit`` says why no longer 37)
-and caches them; a dask worker then loads them (0.2–1 s) instead of compiling the same
+edit or an install (29 s of one core on the slower machine of docs/PERFORMANCE.md, 52 s
+before ``hdsim.jit``) and caches them; a dask worker then loads them (0.2–1 s) instead of compiling the same
 kernels beside the others. Cold, the loop's parts compile at the same time: the adaptive
 controller's kernel (the networks and structural rules under it, about half of the work) in
 a child process; ``sense``, ``actuate`` (encoder, faults, plant) and the other controllers'
@@ -13,6 +13,7 @@ one core, the other one free for the workers to start (docs/PERFORMANCE.md).
 from __future__ import annotations
 
 import multiprocessing
+import os
 import signal
 from collections.abc import Callable
 
@@ -25,7 +26,7 @@ from hdsim.params import overlay
 from hdsim.sim.loop import actuate, advance, sense
 from hdsim.sim.simulator import build, log_arrays, loop_arguments, simulate
 
-ADAPTIVE = "adaptive"            # the kernel with most of the controllers' code under it
+ADAPTIVE_KERNEL = "adaptive"     # the kernel with most of the controllers' code under it
 FLOATS = (numba.float64,) * 6     # t, x, v, x_m, v_m, a_m of controller_step
 
 
@@ -43,8 +44,8 @@ def compile_loop(config: Config, controller: str, idle: Callable[[], None] = lam
     child = multiprocessing.get_context("spawn").Process(
         target=_compile_controllers, args=(numba.typeof(parts.ctrls[0].arrays),),
         name="hdsim compile", daemon=True)       # its types: the arrays would block start()
-    child.start()
     try:
+        child.start()
         _compile_plant_side(args)
         child.join()
     finally:
@@ -59,13 +60,17 @@ def compile_loop(config: Config, controller: str, idle: Callable[[], None] = lam
 
 
 def _cached(dispatcher, args: tuple) -> bool:
-    """Whether ``dispatcher`` is compiled for ``args`` in memory or in numba's cache index
-    (without loading it: numba's private ``_cache``; if that moves, no)."""
+    """Whether ``dispatcher`` is compiled for ``args`` in memory or in numba's cache: its
+    index names a data file that is there (without loading it: numba's private ``_cache``;
+    if that moves, no)."""
     try:
         sig = tuple(numba.typeof(a) for a in args)
+        if sig in dispatcher.overloads:
+            return True
         cache = dispatcher._cache
-        return sig in dispatcher.overloads or cache._index_key(
-            sig, dispatcher.targetctx.codegen()) in cache._cache_file._load_index()
+        data = cache._cache_file._load_index().get(
+            cache._index_key(sig, dispatcher.targetctx.codegen()))
+        return data is not None and os.path.isfile(cache._cache_file._data_path(data))
     except AttributeError:
         return False
 
@@ -75,16 +80,18 @@ def _compile_controllers(ctrl_type) -> None:
     ``ctrl_type``, the numba type of a motor's controller arrays (in the child process, which
     leaves Ctrl-C to the parent: it terminates the child)."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)
-    KERNELS.compile(ctrl_type, *FLOATS, names=[ADAPTIVE])
+    KERNELS.compile(ctrl_type, *FLOATS, names=[ADAPTIVE_KERNEL])
 
 
 def _compile_plant_side(args: tuple) -> None:
-    """``sense`` and ``actuate`` for the types of ``advance``'s arguments."""
+    """``sense``, ``actuate`` and every controller kernel but the adaptive one, for the types
+    of ``advance``'s arguments."""
     (mj_step, _, _, k, _, dt, cpr, max_gap, plant, encoder, faults, ref_coef, ref_table,
      ref_state, ctrls, log, meas, rng) = args
     _compile(sense, k, dt, plant, encoder, faults, ref_coef, ref_table, ref_state, meas)
     _compile(actuate, mj_step, k, cpr, max_gap, plant, faults, ctrls, log, meas, np.zeros(2), rng)
-    KERNELS.compile(numba.typeof(ctrls[0]), *FLOATS, names=[n for n in KERNELS.names() if n != ADAPTIVE])
+    others = [n for n in KERNELS.names() if n != ADAPTIVE_KERNEL]
+    KERNELS.compile(numba.typeof(ctrls[0]), *FLOATS, names=others)
 
 
 def _compile(kernel, *args) -> None:
