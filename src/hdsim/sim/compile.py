@@ -2,8 +2,8 @@
 
 numba compiles ``sim.loop.advance`` and every kernel under it on the first run after an
 edit or an install (29 s of one core on the slower machine of docs/PERFORMANCE.md, 52 s
-before ``hdsim.jit``) and caches them; a dask worker then loads them (0.2–1 s) instead of compiling the same
-kernels beside the others. Cold, the loop's parts compile at the same time: the adaptive
+before ``hdsim.jit``) and caches them; a dask worker then loads them (0.2–1 s) instead of
+compiling the same kernels beside the others. Cold, the loop's parts compile at the same time: the adaptive
 controller's kernel (the networks and structural rules under it, about half of the work) in
 a child process; ``sense``, ``actuate`` (encoder, faults, plant) and the other controllers'
 kernels here; then ``advance`` here, which loads them all from the cache and compiles on
