@@ -5,7 +5,8 @@
 Opens RRD (default results/compare/compare.rrd) in the ``rerun`` viewer on a virtual X
 display (Xvfb with the Composite extension; Mesa's Vulkan rasterizer, lavapipe — the GL
 backend fails there, plain Xvfb gives a black window), clicks through the method tabs
-and saves one PNG per tab as DIR/rerun_<method>.png (default docs/figures); with --view,
+at the end of the recording (its "follow" button) and saves one PNG per tab as
+DIR/rerun_<method>.png (default docs/figures); with --view,
 also ``python -m hdsim view`` in MuJoCo's viewer as DIR/mujoco_view.png. Installs what
 is missing with apt-get (Xvfb, Mesa's Vulkan driver, ImageMagick, xdotool): run as root
 on a Debian/Ubuntu machine. Not part of CI.
@@ -31,6 +32,7 @@ PACKAGES = ("xvfb", "imagemagick", "xdotool", "mesa-vulkan-drivers",  # the Reru
 SIZE = (1920, 1080)
 DISPLAY = ":99"
 TAB_ROW = (44, 58)      # pixel rows of the viewer's tab strip at this window size
+FOLLOW = (54, 1064)     # the time panel's "follow" button: the viewer opens a file playing from t = 0
 
 
 def ensure_tools() -> None:
@@ -83,6 +85,8 @@ def rerun_tabs(rrd: Path, out: Path, wait: float, env: dict) -> None:
                               stderr=subprocess.DEVNULL, start_new_session=True)
     try:
         time.sleep(wait)
+        subprocess.run(["xdotool", "mousemove", *map(str, FOLLOW), "click", "1"], check=True, env=env)
+        time.sleep(1.5)
         with tempfile.TemporaryDirectory() as tmp:
             first = Path(tmp) / "first.png"
             grab(first, env)
