@@ -24,6 +24,7 @@ def one(method: str, duration: float) -> dict:
     import hdsim.catalog  # noqa: F401
     from hdsim.config import load_config
     from hdsim.plant import Plant
+    from hdsim.plant.model import profiler_off
     from hdsim.sim.simulator import simulate
 
     cfg = load_config(sim={"duration": duration})
@@ -33,9 +34,10 @@ def one(method: str, duration: float) -> dict:
     plant = Plant(cfg.plant, cfg.friction, cfg.sim)
     plant.reset(np.random.default_rng(0))
     steps = int(round(duration / cfg.sim.ctrl_dt)) * cfg.sim.n_substeps
-    start = time.perf_counter()
-    mujoco.mj_step(plant.model, plant.data, nstep=steps)
-    bare = time.perf_counter() - start
+    with profiler_off():                         # as the loop steps it
+        start = time.perf_counter()
+        mujoco.mj_step(plant.model, plant.data, nstep=steps)
+        bare = time.perf_counter() - start
     peak_mb = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
     return {"method": method, "wall_s": wall, "bare_s": bare, "peak_mb": peak_mb}
 

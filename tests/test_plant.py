@@ -343,3 +343,27 @@ def test_five_bar_geometry_closes_the_loop_like_mujoco():
     mujoco.mj_forward(p.model, p.data)
     assert np.allclose(geometry.fk(p.q_link.copy()), p.data.site_xpos[p.ids.tip_site], atol=1e-6)
     assert abs(p.q_link[0]) > 0.05
+
+
+def test_the_loop_steps_with_mujocos_profiler_off_and_the_same_physics(monkeypatch):
+    """The compiled loop runs with MuJoCo's profiler clock off (mjData.timer counts the steps
+    but adds no duration), the bindings' clock is back after, and the series are bit for bit
+    those of a run with the profiler on."""
+    import contextlib
+
+    from hdsim.plant import model
+    from hdsim.sim import simulator
+
+    cfg = config(sim={"duration": 0.05})
+    before = model._TIMER.value
+    assert before is not None                        # the bindings install a clock
+    parts = simulator.build(cfg, "fuzzy-wavelet")
+    simulator.advance_parts(parts, simulator.log_arrays(parts, 50), 0, 50)
+    timer = parts.plant.data.timer[mujoco.mjtTimer.mjTIMER_STEP]
+    assert timer.number > 0 and timer.duration == 0.0
+    assert model._TIMER.value == before
+    off = simulate(cfg, "fuzzy-wavelet")
+    monkeypatch.setattr(simulator, "profiler_off", contextlib.nullcontext)
+    on = simulate(cfg, "fuzzy-wavelet")
+    for name, values in off.series.items():
+        assert np.array_equal(values, on.series[name]), name

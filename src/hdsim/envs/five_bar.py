@@ -29,7 +29,7 @@ from hdsim.config import Config
 from hdsim.controllers.base import U_K
 from hdsim.controllers.python_api import A_M, COUNT, V_M, VEL, X_M
 from hdsim.params import overlay
-from hdsim.plant.model import MJ_STEP
+from hdsim.plant.model import MJ_STEP, profiler_off
 from hdsim.sim.loop import RUNNING, external_sample, sense
 from hdsim.sim.simulator import build, log_arrays, stop_reason
 
@@ -83,9 +83,10 @@ class FiveBarEnv(gym.Env):
         ctrls = self._ctrls
         ctrls[0].state[U_K], ctrls[1].state[U_K] = a[0], a[1]
         dt, plant, encoder, faults, coef, table, state = self._sensing
-        status, detail = external_sample(MJ_STEP, self.k, dt, cpr, sim.max_loop_gap, plant, encoder,
-                                         faults, coef, table, state, ctrls, self.log, p.meas, self.u,
-                                         p.rng)
+        with profiler_off():
+            status, detail = external_sample(MJ_STEP, self.k, dt, cpr, sim.max_loop_gap, plant,
+                                             encoder, faults, coef, table, state, ctrls, self.log,
+                                             p.meas, self.u, p.rng)
         self.k += 1
         obs = self._observation()
         e = obs[:2] - obs[4:6] * cpr

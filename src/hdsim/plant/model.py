@@ -7,6 +7,8 @@ import math
 import os
 import sys
 import weakref
+from collections.abc import Iterator
+from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -41,6 +43,40 @@ def _c_mj_step():
     step.argtypes = [ctypes.c_void_p, ctypes.c_void_p]
     step.restype = None
     return step, None
+
+
+def _profiler_timer():
+    """MuJoCo's global ``mjcb_time`` (the profiler's clock), as a writable ctypes pointer, or
+    None where the shared library or the symbol cannot be found."""
+    folder = Path(mujoco.__file__).parent
+    for library in sorted(folder.glob("libmujoco.so*")) + sorted(folder.glob("libmujoco*.dylib")):
+        try:
+            return ctypes.c_void_p.in_dll(ctypes.CDLL(str(library)), "mjcb_time")
+        except (OSError, ValueError):
+            continue
+    return None
+
+
+_TIMER = _profiler_timer()
+
+
+@contextmanager
+def profiler_off() -> Iterator[None]:
+    """MuJoCo's built-in profiler off inside the block, the timer in place before put back
+    after. The bindings install a clock as ``mjcb_time`` (``mujoco.set_mjcb_time(None)``
+    puts it back too), so every mj_step reads the clock some twenty times for
+    ``mjData.timer``, which hdsim never reads: about 15 % of a step of this model. The
+    physics does not depend on it (MuJoCo only adds the clock's readings to
+    ``mjData.timer[...].duration``)."""
+    if _TIMER is None:
+        yield
+        return
+    before = _TIMER.value
+    _TIMER.value = None
+    try:
+        yield
+    finally:
+        _TIMER.value = before
 
 
 # The fallback: the same compiled loop calls back into Python, which steps the model through

@@ -32,7 +32,7 @@ from hdsim.controllers.tip_path import motor_tables
 from hdsim.kinematics import FiveBarGeometry
 from hdsim.plant import Encoder, Plant
 from hdsim.plant.faults import Faults
-from hdsim.plant.model import MJ_STEP
+from hdsim.plant.model import MJ_STEP, profiler_off
 from hdsim.sim.loop import (
     CONTROLLER_ERROR,
     DRAIN,
@@ -167,7 +167,8 @@ def advance_parts(parts: Parts, log: LogArrays, k: int, end: int) -> tuple[int, 
     python = parts.python
     status = DRAIN
     while status == DRAIN:
-        k, status, detail = advance(*loop_arguments(parts, log, k, end))
+        with profiler_off():
+            k, status, detail = advance(*loop_arguments(parts, log, k, end))
         for c in parts.ctrls:
             if c.network is not None:
                 c.network.drain()
