@@ -16,7 +16,7 @@ from hdsim import REPO_ROOT
 from hdsim.config import load_config
 from hdsim.sim.simulator import CHUNK_S, simulate
 from hdsim.thesis import THESIS
-from hdsim.viz.figures import grid_of
+from hdsim.viz.figures import _bars, grid_of
 from hdsim.viz.recording import layout, log_run, open_recording
 
 METHODS = ["fuzzy-wavelet", "fuzzy-fourier", "pi", "sanner-wavelet"]
@@ -228,3 +228,24 @@ def test_envelope_keeps_every_columns_extremes_in_time_order():
         assert ye[inside].min() == y[chunk].min() and ye[inside].max() == y[chunk].max()
     short = np.arange(10.0)
     assert envelope(short, short, columns=500)[1] is short
+
+
+def test_histogram_bars_are_those_of_ax_bar():
+    """The histograms' bars, one collection per level, are ax.bar's rectangles for the bins
+    of non-zero height (corners to 1e-12), and the axes get the same limits."""
+    import matplotlib.pyplot as plt
+
+    x = np.arange(0.0, 360.0, 7.5)
+    heights = np.random.default_rng(0).integers(0, 3, len(x)).astype(float)
+    bottom = np.random.default_rng(1).integers(0, 4, len(x)).astype(float)
+    fig, (ours, theirs) = plt.subplots(1, 2)
+    _bars(ours, x, heights, bottom, 7.5, "red", "level 0")
+    theirs.bar(x, heights, width=7.5, bottom=bottom, align="center")
+    got = sorted(tuple(np.round(p.vertices[:4].min(0), 12)) + tuple(np.round(p.vertices[:4].max(0), 12))
+                 for p in ours.collections[0].get_paths())
+    want = sorted(tuple(np.round(r.get_bbox().min, 12)) + tuple(np.round(r.get_bbox().max, 12))
+                  for r in theirs.patches if r.get_height() > 0)
+    assert got == want and len(got) == int((heights > 0).sum())
+    assert np.allclose(ours.get_ylim(), theirs.get_ylim()) and np.allclose(ours.get_xlim(), theirs.get_xlim())
+    assert ours.collections[0].get_label() == "level 0"
+    plt.close(fig)

@@ -123,6 +123,21 @@ def grid_of(run: Run) -> tuple[np.ndarray, float]:
     return grid, float(np.min(np.diff(grid))) if len(grid) > 1 else 360.0
 
 
+def _bars(ax, x, heights, bottom, width: float, color, label: str) -> None:
+    """ax.bar(x, heights, width, bottom) for the bars of non-zero height, as one collection
+    of rectangles: the same picture at a fraction of the time of a patch per bar (1440 bars
+    in Sanner's histograms: 3 s)."""
+    keep = heights > 0
+    x0, x1 = x[keep] - width / 2, x[keep] + width / 2
+    y0, y1 = bottom[keep], bottom[keep] + heights[keep]
+    corners = np.stack([np.column_stack(c) for c in ((x0, y0), (x0, y1), (x1, y1), (x1, y0))], 1)
+    bars = matplotlib.collections.PolyCollection(corners, facecolors=color, edgecolors="none",
+                                                 label=label)
+    bars.sticky_edges.y.append(0.0)                  # the axis starts at 0, as under ax.bar
+    ax.add_collection(bars)
+    ax.autoscale_view()
+
+
 def node_histograms(run: Run, name: str, path: Path) -> None:
     """Figures 18–23: active nodes per position (deg) at t = 0, 20, …, 100 s; one bar per
     grid position, as wide as the grid's spacing, stacked by level."""
@@ -139,9 +154,8 @@ def node_histograms(run: Run, name: str, path: Path) -> None:
                 sel = a & (level == j)
                 counts = np.bincount(np.searchsorted(grid, pos[sel]), minlength=len(grid))
                 if counts.any():
-                    ax.bar(grid, counts, width=spacing, bottom=bottom, align="center",
-                           color=LEVEL_COLOR[j % len(LEVEL_COLOR)], edgecolor="none",
-                           label=f"level {j}")
+                    _bars(ax, grid, counts, bottom, spacing, LEVEL_COLOR[j % len(LEVEL_COLOR)],
+                          f"level {j}")
                 bottom += counts
             ax.set_title(f"t = {t} s: {int(a.sum())} nodes", fontsize=9)
         else:
@@ -152,7 +166,7 @@ def node_histograms(run: Run, name: str, path: Path) -> None:
         ax.set_xlabel("node position (deg)")
     for ax in axes[:, 0]:
         ax.set_ylabel("active nodes")
-    handles = {h.get_label(): h for ax in axes.ravel() for h in ax.containers}
+    handles = {h.get_label(): h for ax in axes.ravel() for h in ax.collections}
     if handles:
         fig.legend(list(handles.values()), list(handles), fontsize=8, loc="upper right", ncol=levels)
     fig.suptitle(f"{name}, motor 1: node positions, {spacing:g}° bins (the network's grid)",
