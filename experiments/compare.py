@@ -15,6 +15,7 @@ import csv
 import io
 import os
 import sys
+from contextlib import nullcontext
 from pathlib import Path
 
 import numpy as np
@@ -134,7 +135,7 @@ def compare(config: Config, methods: list[str], seeds: int, out: Path, mode: str
             url: str | None, workers: int, scheduler: str | None = None,
             constants: Path | None = None) -> int:
     from hdsim.sim.batch import Job, run_jobs
-    from hdsim.sim.io import write_text
+    from hdsim.sim.io import atomic_path, write_text
     from hdsim.viz.figures import comparison_figures, method_figures, pi_summary
     from hdsim.viz.recording import log_run, open_recording
 
@@ -144,13 +145,24 @@ def compare(config: Config, methods: list[str], seeds: int, out: Path, mode: str
                 keep=seed == base_seed) for m, seed in keys]
     figures = out / "figures"
 
-    def draw(i, result):          # while the other runs go on
-        if jobs[i].keep:
-            method_figures(result.run, jobs[i].controller, figures)
-        if signalled():           # a Ctrl-C while drawing may have been lost in a finalizer
-            raise KeyboardInterrupt
+    # each run's figures and recording as it comes back, while the others go on; the
+    # recording is written beside compare.rrd and moved onto it once every run is in it
+    with atomic_path(out / "compare.rrd") if mode != "off" else nullcontext() as rrd:
+        rec = open_recording(mode, url, rrd, methods, config, "compare")
 
-    results = run_jobs(jobs, out / "cache", "compare", workers, scheduler, on_result=draw)
+        def draw(i, result):
+            if jobs[i].keep:
+                method = jobs[i].controller
+                method_figures(result.run, method, figures)
+                if rec is not None:
+                    log_run(rec, result.run, method, THESIS.get(method))
+            if signalled():       # a Ctrl-C while drawing may have been lost in a finalizer
+                raise KeyboardInterrupt
+
+        results = run_jobs(jobs, out / "cache", "compare", workers, scheduler, on_result=draw)
+        if rec is not None:
+            rec.flush()
+            rec.disconnect()      # the file complete before it is moved into place
     by_key = dict(zip(keys, results, strict=True))
 
     rows = table_rows({k: r.metrics for k, r in by_key.items()})
@@ -173,11 +185,6 @@ def compare(config: Config, methods: list[str], seeds: int, out: Path, mode: str
     first = {m: by_key[(m, base_seed)].run for m in methods}
     comparison_figures(first, figures, THESIS)
     pi_summary(rows, methods, THESIS, figures / "pi_index_summary.png")
-    rec = open_recording(mode, url, out / "compare.rrd" if mode != "off" else None, methods,
-                         config, "compare")
-    if rec is not None:
-        for m, run in first.items():
-            log_run(rec, run, m, THESIS.get(m))
     print(table, end="")
     for (m, s), r in by_key.items():
         if r.metrics[0]["diverged"]:

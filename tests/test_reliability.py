@@ -404,6 +404,34 @@ def test_ctrl_c_during_a_run_keeps_what_was_simulated(tmp_path):
     assert rows == 2 * round(summary["duration_s"] / 0.001)
 
 
+def test_a_compare_stopped_after_a_run_leaves_the_last_recording_whole(tmp_path, capsys,
+                                                                        monkeypatch):
+    """The recording takes each run as it comes back, in a temporary file that replaces
+    compare.rrd only once every run is in it: Ctrl-C after the first run leaves the old
+    compare.rrd as it was and no temporary; a finished compare writes a new one."""
+    import hdsim.viz.figures as figures
+
+    out = tmp_path / "o"
+    out.mkdir()
+    (out / "compare.rrd").write_bytes(b"the last compare's recording")
+    drawn = []
+
+    def draw_then_stop(run, method, folder):
+        drawn.append(method)
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(figures, "method_figures", draw_then_stop)
+    args = ["--duration", "0.1", "--methods", "pi,fuzzy-wavelet", "--workers", "1",
+            "--rerun", "save", "--out", str(out)]
+    assert _main(capsys, "experiments.compare", *args).returncode == 130
+    assert drawn == ["pi"]
+    assert (out / "compare.rrd").read_bytes() == b"the last compare's recording"
+    assert not list(out.glob(".*.tmp"))
+    monkeypatch.undo()
+    assert _main(capsys, "experiments.compare", *args).returncode == 0
+    assert (out / "compare.rrd").stat().st_size > 1000 and not list(out.glob(".*.tmp"))
+
+
 def test_results_do_not_depend_on_how_the_loop_is_cut():
     config = overlay(Config(), {"sim": {"duration": 0.4}})
     whole = simulate(config, "fuzzy-wavelet")
