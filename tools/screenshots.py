@@ -69,12 +69,20 @@ def tab_centres(png: Path, count: int) -> list[int]:
 
 
 def methods_of(rrd: Path) -> list[str]:
-    """The methods in the order they were logged, which is the order of the tabs."""
+    """The method tabs in the viewer's order: the blueprint's Tabs container (container kind
+    1), its children's names (the runs themselves are logged in the order they finish)."""
     from rerun.chunk import RrdReader
 
-    names = [c.entity_path.split("/")[1] for c in RrdReader(rrd).stream().to_chunks()
-             if c.entity_path.count("/") >= 2 and not c.entity_path.startswith("/__")]
-    return list(dict.fromkeys(names))
+    reader = RrdReader(rrd)
+    containers = {}
+    for store in reader.blueprints():
+        for chunk in reader.stream(store=store).to_chunks():
+            batch = chunk.to_record_batch()
+            cols = {f.name: batch.column(i).to_pylist()[-1] for i, f in enumerate(batch.schema)}
+            containers[chunk.entity_path.lstrip("/")] = cols
+    tabs = next(c for c in containers.values() if c.get("ContainerBlueprint:container_kind") == [1])
+    return [containers[child]["ContainerBlueprint:display_name"][0]
+            for child in tabs["ContainerBlueprint:contents"]]
 
 
 def rerun_tabs(rrd: Path, out: Path, wait: float, env: dict) -> None:
