@@ -12,6 +12,7 @@ runs/<method>/seed<k>/{timeseries.parquet, events.parquet, summary.json}.
 from __future__ import annotations
 
 import csv
+import functools
 import io
 import os
 import sys
@@ -146,21 +147,23 @@ def compare(config: Config, methods: list[str], seeds: int, out: Path, mode: str
     figures = out / "figures"
 
     # each run's figures and recording as it comes back, while the others go on; the
-    # recording is written beside compare.rrd and moved onto it once every run is in it
+    # recording is written beside compare.rrd and moved onto it once every run is in it, and
+    # opened with the first run (before the compile, it would hold the compile up)
     with atomic_path(out / "compare.rrd") if mode != "off" else nullcontext() as rrd:
-        rec = open_recording(mode, url, rrd, methods, config, "compare")
+        recording = functools.cache(lambda: open_recording(mode, url, rrd, methods, config,
+                                                           "compare"))
 
         def draw(i, result):
             if jobs[i].keep:
                 method = jobs[i].controller
                 method_figures(result.run, method, figures)
-                if rec is not None:
+                if (rec := recording()) is not None:
                     log_run(rec, result.run, method, THESIS.get(method))
             if signalled():       # a Ctrl-C while drawing may have been lost in a finalizer
                 raise KeyboardInterrupt
 
         results = run_jobs(jobs, out / "cache", "compare", workers, scheduler, on_result=draw)
-        if rec is not None:
+        if (rec := recording()) is not None:
             rec.flush()
             rec.disconnect()      # the file complete before it is moved into place
     by_key = dict(zip(keys, results, strict=True))

@@ -57,7 +57,7 @@ from numba import types
 sys.path.insert(0, sys.argv[1])
 from mod import scale, twice
 from hdsim.sim.compile import _cached
-print(_cached(twice, (1.0,)), end=" ")
+print(_cached(twice, (types.float64,)), end=" ")
 scale.compile((types.float64, types.int64))
 print(twice(1.0), scale(2.0, 3), len(scale.stats.cache_hits),
       len(scale.from_python.stats.cache_hits))

@@ -115,14 +115,20 @@ class KernelRegistry:
         named = dict(zip(self.args, values, strict=True))
         return compiled(*(named[a] for a in args))
 
+    def signature(self, name: str, *arg_types) -> tuple[Callable, tuple]:
+        """The kernel registered as ``name`` and the numba types it takes when the dispatch
+        is called with the types ``arg_types``."""
+        types = dict(zip(self.args, arg_types, strict=True))
+        _, compiled, args = self._items[name]
+        return compiled, tuple(types[a] for a in args)
+
     def compile(self, *arg_types, names: Iterable[str] | None = None) -> None:
         """The kernels registered as ``names`` (default: all) compiled for the numba types
         ``arg_types`` of the dispatch's arguments, as the dispatch calls them (numba caches
         them)."""
-        types = dict(zip(self.args, arg_types, strict=True))
         for name in self._items if names is None else names:
-            _, compiled, args = self._items[name]
-            compiled.compile(tuple(types[a] for a in args))
+            compiled, types = self.signature(name, *arg_types)
+            compiled.compile(types)
 
     def dispatch(self, function: str, otherwise: str, doc: str) -> tuple[Callable, str]:
         """``function(*args)`` compiled by numba, and its source: the kernel of

@@ -20,6 +20,7 @@ from collections.abc import Callable
 import numba
 import numpy as np
 
+from hdsim.catalog import make_controller
 from hdsim.config import Config
 from hdsim.controllers.base import KERNELS
 from hdsim.params import overlay
@@ -36,35 +37,41 @@ def compile_loop(config: Config, controller: str, idle: Callable[[], None] = lam
     as soon as the compile leaves a core to other work: at once when the loop is cached,
     else when ``advance`` is left to compile, on one core."""
     one = overlay(config, {"sim": {"duration": config.sim.ctrl_dt}})
-    parts = build(one, controller)
-    args = loop_arguments(parts, log_arrays(parts, 1), 0, 1)
-    if _cached(advance, args):
-        idle()
-        return
-    child = multiprocessing.get_context("spawn").Process(
-        target=_compile_controllers, args=(numba.typeof(parts.ctrls[0].arrays),),
-        name="hdsim compile", daemon=True)       # its types: the arrays would block start()
+    ctrl = make_controller(controller, one, 1)
+    ctrl.reset(np.random.default_rng(0))
+    ctrl_type = numba.typeof(ctrl.arrays)
+    # the child first: building the parts compiles what they call from Python (1-3 s)
+    child = None if _cached(*KERNELS.signature(ADAPTIVE_KERNEL, ctrl_type, *FLOATS)) else \
+        multiprocessing.get_context("spawn").Process(
+            target=_compile_controllers, args=(ctrl_type,), name="hdsim compile",
+            daemon=True)                  # its types: the arrays would block start()
     try:
-        child.start()
-        _compile_plant_side(args)
-        child.join()
+        if child is not None:
+            child.start()
+        parts = build(one, controller)
+        args = loop_arguments(parts, log_arrays(parts, 1), 0, 1)
+        compiled = _cached(advance, tuple(numba.typeof(a) for a in args))
+        if not compiled:
+            _compile_plant_side(args)
+        if child is not None:
+            child.join()
     finally:
-        if child.is_alive():              # Ctrl-C here: the child's compile is not waited for
+        if child is not None and child.is_alive():   # Ctrl-C here: not waited for
             child.terminate()
             child.join()
-    if child.exitcode != 0:
+    if child is not None and child.exitcode != 0:
         raise RuntimeError(f"compiling the controllers' kernels in a child process failed "
                            f"(exit code {child.exitcode}; its traceback is above)")
     idle()
-    simulate(one, controller)
+    if not compiled:
+        simulate(one, controller)
 
 
-def _cached(dispatcher, args: tuple) -> bool:
-    """Whether ``dispatcher`` is compiled for ``args`` in memory or in numba's cache: its
-    index names a data file that is there (without loading it: numba's private ``_cache``;
-    if that moves, no)."""
+def _cached(dispatcher, sig: tuple) -> bool:
+    """Whether ``dispatcher`` is compiled for the numba types ``sig`` in memory or in
+    numba's cache: its index names a data file that is there (without loading it: numba's
+    private ``_cache``; if that moves, no)."""
     try:
-        sig = tuple(numba.typeof(a) for a in args)
         if sig in dispatcher.overloads:
             return True
         cache = dispatcher._cache
