@@ -136,7 +136,7 @@ def compare(config: Config, methods: list[str], seeds: int, out: Path, mode: str
             url: str | None, workers: int, scheduler: str | None = None,
             constants: Path | None = None) -> int:
     from hdsim.sim.batch import Job, run_jobs
-    from hdsim.sim.io import atomic_path, write_text
+    from hdsim.sim.io import atomic_path, remove_stale_temporaries, write_text
     from hdsim.viz.figures import comparison_figures, method_figures, pi_summary
     from hdsim.viz.recording import log_run, open_recording
 
@@ -148,7 +148,9 @@ def compare(config: Config, methods: list[str], seeds: int, out: Path, mode: str
 
     # each run's figures and recording as it comes back, while the others go on; the
     # recording is written beside compare.rrd and moved onto it once every run is in it, and
-    # opened with the first run (before the compile, it would hold the compile up)
+    # opened with the first run back (on a cold cache, opening it first would hold the
+    # compile up); a killed compare's temporary recording is removed here
+    remove_stale_temporaries(out)
     with atomic_path(out / "compare.rrd") if mode != "off" else nullcontext() as rrd:
         recording = functools.cache(lambda: open_recording(mode, url, rrd, methods, config,
                                                            "compare"))

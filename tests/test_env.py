@@ -123,3 +123,20 @@ def test_the_reward_is_configurable_and_divergence_terminates():
         _, _, done, truncated, info = env.step(np.zeros(2))
         assert not truncated
     assert "beyond 5 counts" in info["diverged"]
+
+
+def test_a_step_runs_with_mujocos_profiler_clock_off_and_puts_it_back():
+    """Each step steps MuJoCo with the profiler's clock off (mjData.timer counts the steps,
+    adds no duration) and leaves the bindings' clock in place after."""
+    import mujoco
+
+    from hdsim.plant import model
+
+    env = _make(sim={"duration": 0.05})
+    env.reset(seed=0)
+    before = model._TIMER.value
+    for _ in range(5):
+        env.step(np.zeros(2))
+    timer = env.unwrapped.parts.plant.data.timer[mujoco.mjtTimer.mjTIMER_STEP]
+    assert timer.number > 0 and timer.duration == 0.0
+    assert model._TIMER.value == before is not None

@@ -409,22 +409,25 @@ def test_a_compare_stopped_after_a_run_leaves_the_last_recording_whole(tmp_path,
     """The recording takes each run as it comes back, in a temporary file that replaces
     compare.rrd only once every run is in it: Ctrl-C after the first run leaves the old
     compare.rrd as it was and no temporary; a finished compare writes a new one."""
-    import hdsim.viz.figures as figures
+    import experiments.compare as compare
+    import hdsim.viz.recording as recording
 
     out = tmp_path / "o"
     out.mkdir()
     (out / "compare.rrd").write_bytes(b"the last compare's recording")
-    drawn = []
+    (out / ".compare.rrd.k1ll3d.tmp").write_bytes(b"a killed compare's")
+    logged, real_log = [], recording.log_run
 
-    def draw_then_stop(run, method, folder):
-        drawn.append(method)
-        raise KeyboardInterrupt
+    def log_then_stop(rec, run, method, thesis):
+        real_log(rec, run, method, thesis)
+        logged.append(method)
+        monkeypatch.setattr(compare, "signalled", lambda: True)   # a Ctrl-C after it
 
-    monkeypatch.setattr(figures, "method_figures", draw_then_stop)
+    monkeypatch.setattr(recording, "log_run", log_then_stop)
     args = ["--duration", "0.1", "--methods", "pi,fuzzy-wavelet", "--workers", "1",
             "--rerun", "save", "--out", str(out)]
     assert _main(capsys, "experiments.compare", *args).returncode == 130
-    assert drawn == ["pi"]
+    assert logged == ["pi"]
     assert (out / "compare.rrd").read_bytes() == b"the last compare's recording"
     assert not list(out.glob(".*.tmp"))
     monkeypatch.undo()
@@ -618,6 +621,43 @@ def test_a_cold_compile_splits_the_loop_between_two_processes(tmp_path):
 
     assert counts() == ["idle", "0", "1", "1", "1", "1"]  # adaptive_step from the child; sense,
     assert counts() == ["idle", "0", "0", "0", "0", "0"]  # actuate, advance here; then nothing
+
+
+class _FakeChild:
+    """multiprocessing's Process as compile_loop uses it, recording what is done to it."""
+
+    def __init__(self, calls, **kwargs):
+        self.calls, self.exitcode = calls, 0
+        calls.append(("child", kwargs["args"][0].instance_class.__name__))  # a numba type
+
+    def start(self):
+        self.calls.append("start")
+
+    def is_alive(self):
+        return "terminate" not in self.calls and "join" not in self.calls
+
+    def terminate(self):
+        self.calls.append("terminate")
+
+    def join(self):
+        self.calls.append("join")
+
+
+@pytest.mark.parametrize("controller", ["pi", f"{REPO_ROOT}/examples/python_pid.py:PythonPID"])
+def test_compile_loop_stops_the_child_when_the_loop_turns_out_cached(monkeypatch, controller):
+    """The child starts on the adaptive kernel's cache check alone; when ``advance`` then
+    proves cached whole, it is stopped, nothing is compiled here, and the core is given up
+    at once. A Python controller's slot gives the types (it has no catalogue entry)."""
+    from hdsim.sim import compile as C
+
+    calls = []
+    monkeypatch.setattr(C.multiprocessing, "get_context", lambda kind: type(
+        "Spawn", (), {"Process": lambda self, **kw: _FakeChild(calls, **kw)})())
+    monkeypatch.setattr(C, "_cached", lambda dispatcher, sig: dispatcher is C.advance)
+    monkeypatch.setattr(C, "_compile_plant_side", lambda args: calls.append("plant side"))
+    monkeypatch.setattr(C, "simulate", lambda *a: calls.append("simulate"))
+    C.compile_loop(Config(), controller, lambda: calls.append("idle"))
+    assert calls == [("child", "ControllerArrays"), "start", "terminate", "join", "idle"]
 
 
 def test_on_result_hears_of_every_job_once_the_cached_ones_first(tmp_path):

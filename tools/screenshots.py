@@ -27,6 +27,8 @@ from pathlib import Path
 import numpy as np
 from PIL import Image
 
+from hdsim.controllers.python_api import folder_name
+
 PACKAGES = ("xvfb", "imagemagick", "xdotool", "mesa-vulkan-drivers",  # the Rerun viewer
             "libgl1-mesa-dri")                                        # MuJoCo's viewer (GL)
 SIZE = (1920, 1080)
@@ -107,7 +109,7 @@ def rerun_tabs(rrd: Path, out: Path, wait: float, env: dict) -> None:
             subprocess.run(["xdotool", "mousemove", str(SIZE[0] // 2), str(SIZE[1] - 3)], check=True,
                            env=env)
             time.sleep(wait / 2)                   # a tab's views load their data when first shown
-            shot = out / f"rerun_{method}.png"
+            shot = out / f"rerun_{folder_name(method)}.png"
             grab(shot, env)
             print(f"wrote {shot}")
     finally:

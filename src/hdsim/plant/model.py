@@ -67,7 +67,9 @@ def profiler_off() -> Iterator[None]:
     puts it back too), so every mj_step reads the clock some twenty times for
     ``mjData.timer``, which hdsim never reads: about 15 % of a step of this model. The
     physics does not depend on it (MuJoCo only adds the clock's readings to
-    ``mjData.timer[...].duration``)."""
+    ``mjData.timer[...].duration``). The clock is a global of the process: inside the
+    block, MuJoCo's profiler reads 0 durations everywhere (MuJoCo's viewer included), and
+    two threads in such blocks at once may leave it off."""
     if _TIMER is None:
         yield
         return

@@ -23,6 +23,7 @@ import numpy as np
 from hdsim.catalog import make_controller
 from hdsim.config import Config
 from hdsim.controllers.base import KERNELS
+from hdsim.controllers.python_api import PythonMotor, is_python_controller
 from hdsim.params import overlay
 from hdsim.sim.loop import actuate, advance, sense
 from hdsim.sim.simulator import build, log_arrays, loop_arguments, simulate
@@ -37,8 +38,11 @@ def compile_loop(config: Config, controller: str, idle: Callable[[], None] = lam
     as soon as the compile leaves a core to other work: at once when the loop is cached,
     else when ``advance`` is left to compile, on one core."""
     one = overlay(config, {"sim": {"duration": config.sim.ctrl_dt}})
-    ctrl = make_controller(controller, one, 1)
-    ctrl.reset(np.random.default_rng(0))
+    if is_python_controller(controller):
+        ctrl = PythonMotor()                  # the slot a Python controller's volts go through
+    else:
+        ctrl = make_controller(controller, one, 1)
+        ctrl.reset(np.random.default_rng(0))
     ctrl_type = numba.typeof(ctrl.arrays)
     # the child first: building the parts compiles what they call from Python (1-3 s)
     child = None if _cached(*KERNELS.signature(ADAPTIVE_KERNEL, ctrl_type, *FLOATS)) else \
@@ -51,6 +55,10 @@ def compile_loop(config: Config, controller: str, idle: Callable[[], None] = lam
         parts = build(one, controller)
         args = loop_arguments(parts, log_arrays(parts, 1), 0, 1)
         compiled = _cached(advance, tuple(numba.typeof(a) for a in args))
+        if compiled and child is not None:    # the loop is cached whole: the child's work
+            child.terminate()                 # is not needed (its kernel's entry was lost)
+            child.join()
+            child = None
         if not compiled:
             _compile_plant_side(args)
         if child is not None:
