@@ -25,6 +25,20 @@ TESTED_MUJOCO = ">=4.0.1,<4.1"  # the range pyproject pins: the compiled path wa
 FALLBACK_ENV = "HDSIM_MJ_STEP"  # = "python": force the slower supported path (tests)
 
 
+def _mujoco_library() -> ctypes.CDLL | None:
+    """The MuJoCo shared library the bindings ship, or None where it cannot be loaded."""
+    folder = Path(mujoco.__file__).parent
+    libraries = sorted(folder.glob("libmujoco.so*")) + sorted(folder.glob("libmujoco*.dylib")) \
+        + sorted(folder.glob("mujoco*.dll"))
+    try:
+        return ctypes.CDLL(str(libraries[0]))
+    except (IndexError, OSError):
+        return None
+
+
+_LIBRARY = _mujoco_library()
+
+
 def _c_mj_step():
     """MuJoCo's C ``mj_step(const mjModel*, mjData*)`` for the compiled loop to call, or the
     reason it cannot be reached: the shared library, and the private ``MjModel._address`` /
@@ -33,13 +47,9 @@ def _c_mj_step():
         return None, f"{FALLBACK_ENV}=python"
     if not all(hasattr(cls, "_address") for cls in (mujoco.MjModel, mujoco.MjData)):
         return None, f"mujoco {mujoco.__version__} has no MjModel._address"
-    folder = Path(mujoco.__file__).parent
-    libraries = sorted(folder.glob("libmujoco.so*")) + sorted(folder.glob("libmujoco*.dylib")) \
-        + sorted(folder.glob("mujoco*.dll"))
-    try:
-        step = ctypes.CDLL(str(libraries[0])).mj_step
-    except (IndexError, OSError, AttributeError):
-        return None, f"no MuJoCo shared library with mj_step in {folder}"
+    if _LIBRARY is None or not hasattr(_LIBRARY, "mj_step"):
+        return None, f"no MuJoCo shared library with mj_step in {Path(mujoco.__file__).parent}"
+    step = _LIBRARY.mj_step
     step.argtypes = [ctypes.c_void_p, ctypes.c_void_p]
     step.restype = None
     return step, None
@@ -48,13 +58,10 @@ def _c_mj_step():
 def _profiler_timer():
     """MuJoCo's global ``mjcb_time`` (the profiler's clock), as a writable ctypes pointer, or
     None where the shared library or the symbol cannot be found."""
-    folder = Path(mujoco.__file__).parent
-    for library in sorted(folder.glob("libmujoco.so*")) + sorted(folder.glob("libmujoco*.dylib")):
-        try:
-            return ctypes.c_void_p.in_dll(ctypes.CDLL(str(library)), "mjcb_time")
-        except (OSError, ValueError):
-            continue
-    return None
+    try:
+        return ctypes.c_void_p.in_dll(_LIBRARY, "mjcb_time") if _LIBRARY is not None else None
+    except ValueError:
+        return None
 
 
 _TIMER = _profiler_timer()
