@@ -55,19 +55,15 @@ def compile_loop(config: Config, controller: str, idle: Callable[[], None] = lam
         parts = build(one, controller)
         args = loop_arguments(parts, log_arrays(parts, 1), 0, 1)
         compiled = _cached(advance, tuple(numba.typeof(a) for a in args))
-        if compiled and child is not None:    # the loop is cached whole: the child's work
-            child.terminate()                 # is not needed (its kernel's entry was lost)
-            child.join()
-            child = None
         if not compiled:
             _compile_plant_side(args)
-        if child is not None:
-            child.join()
-    finally:
-        if child is not None and child.is_alive():   # Ctrl-C here: not waited for
+            if child is not None:
+                child.join()
+    finally:   # Ctrl-C, or the loop cached whole (its kernel's entry lost): not waited for
+        if child is not None and child.is_alive():
             child.terminate()
             child.join()
-    if child is not None and child.exitcode != 0:
+    if not compiled and child is not None and child.exitcode != 0:
         raise RuntimeError(f"compiling the controllers' kernels in a child process failed "
                            f"(exit code {child.exitcode}; its traceback is above)")
     idle()
