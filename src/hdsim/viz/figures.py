@@ -135,7 +135,6 @@ def _bars(ax, x, heights, bottom, width: float, color, label: str) -> None:
                                                  label=label)
     bars.sticky_edges.y.append(0.0)                  # the axis starts at 0, as under ax.bar
     ax.add_collection(bars)
-    ax.autoscale_view()
 
 
 def node_histograms(run: Run, name: str, path: Path) -> None:
