@@ -93,17 +93,21 @@ def test_tiny_study_writes_its_files_and_a_second_call_runs_only_the_new_trials(
 
 def test_objective_of_a_hand_made_table():
     e = math.e
-    scores = {
-        "fuzzy-wavelet": {"pi_index": 25.82 * e, "nodes": 28.0},             # |ln| 1, nodes 0
-        "fuzzy-fourier": {"pi_index": 90.43, "nodes": 0.0},                  # 0, ln(9/1)
-        "pi": {"pi_index": 20.0, "nodes": float("nan")},                     # ln(208.79/20)
-        "fuzzy-rbf": {"pi_index": 683.6 / e, "nodes": 44.0},                 # 1, ln(46/45)
-        "sanner-wavelet": {"pi_index": 6993.4 * e**2, "nodes": 300.0},       # 2, not fitted
+    table = {   # method: (PI index, nodes); each PI's |ln(sim/thesis)| and node term beside it
+        "fuzzy-wavelet": (25.82 * e, 28.0),             # |ln| 1, nodes 0
+        "fuzzy-fourier": (90.43, 0.0),                  # 0, ln(9/1)
+        "pi": (20.0, float("nan")),                     # ln(208.79/20)
+        "fuzzy-rbf": (683.6 / e, 44.0),                 # 1, ln(46/45)
+        "sanner-wavelet": (6993.4 * e**2, 300.0),       # 2, not fitted
     }
-    for m, s in scores.items():
-        s.update(f_hat_rel_rms=0.5, diverged=m == "sanner-wavelet")
-    weights = ObjectiveWeights(node_weight=2.0, inversion_penalty=0.25, diverged_penalty=3.0)
-    terms = objective_terms(scores, weights)
+    rows = [{"method": m, "member": 0, "seed": 0, "motor": 1, "failure": "", "pi_index": pi,
+             "avg_nodes_last20s": n, "nodes_at_45s": 30.0 if m == "fuzzy-wavelet" else n,
+             "f_hat_rel_rms": 0.5, "diverged": m == "sanner-wavelet",
+             "sliding_fraction": 0.1 if m == "fuzzy-wavelet" else 0.0}   # the wavelet left A_d
+            for m, (pi, n) in table.items()]
+    weights = ObjectiveWeights(node_weight=2.0, inversion_penalty=0.25, diverged_penalty=3.0,
+                               target_penalty=0.5)
+    terms = objective_terms(rows, weights)
     pi_term = (1 + 0 + math.log(208.79 / 20.0) + 1 + 2) / 5
     node_term = (0 + math.log(9.0) + math.log(46.0 / 45.0)) / 3        # the three fuzzy networks
     # sim ranking pi (20) < wavelet (70.2) < fourier (90.4) < rbf (251) < sanner: pi is ahead
@@ -113,7 +117,15 @@ def test_objective_of_a_hand_made_table():
     assert terms["pi_term"] == pytest.approx(pi_term, rel=1e-12)
     assert terms["node_term"] == pytest.approx(node_term, rel=1e-12)
     assert terms["nodes_err_sanner-wavelet"] == pytest.approx(math.log(301.0 / 221.0), rel=1e-12)
-    assert terms["objective"] == pytest.approx(pi_term + 2.0 * node_term + 0.25 * 2 + 3.0 * 1, rel=1e-12)
+    # the verdict's 13 targets: missed are the ranking, PI's factor (0.096) and Sanner's (7.4),
+    # Fourier's count (0 of 4–16) and Sanner's (300 of 180–260), and the wavelet's A_d; met are
+    # the other three factors, the wavelet's and RBF's counts, the wavelet's 30 nodes at 45 s
+    # and RBF behind PI (251 against 20) inside A_d
+    assert (terms["targets_missed"], terms["targets_judged"]) == (6, 13)
+    assert terms["objective"] == pytest.approx(
+        pi_term + 2.0 * node_term + 0.25 * 2 + 3.0 * 1 + 0.5 * 6, rel=1e-12)
+    rows[0]["sliding_fraction"] = 0.0                   # the A_d target alone moves by a step
+    assert objective_terms(rows, weights)["objective"] == pytest.approx(terms["objective"] - 0.5)
 
 
 @pytest.mark.parametrize("change, words", [
@@ -301,10 +313,9 @@ def test_each_batch_sends_at_most_one_in_rf_of_its_trials_up_a_rung(tmp_path, mo
                                      "reduction_factor": 3, "startup_trials": 100}}
     space = read_space(_space_file(tmp_path, space_data))
     monkeypatch.setattr(calibrate, "evaluate", lambda configs, *a: [c.adaptive.k_sl for c in configs])
-    monkeypatch.setattr(calibrate, "method_scores", lambda k_sl: k_sl)
     monkeypatch.setattr(calibrate, "objective_terms", lambda k_sl, w: {
         "objective": k_sl, "pi_term": k_sl, "node_term": 0.0, "inversions": 0, "diverged": 0,
-        "ranking": "-"})
+        "targets_missed": 0, "targets_judged": 0, "ranking": "-"})
     monkeypatch.setattr(calibrate, "write_trials", lambda *a: None)
     calibrate.run_study(space, 18, tmp_path / "cal", None, batch=2)       # two batches of 9
     trials = calibrate.finished(calibrate.open_study(space, tmp_path / "cal"))

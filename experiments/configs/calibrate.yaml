@@ -29,6 +29,7 @@ objective:
   node_weight: 1.0
   inversion_penalty: 0.5
   diverged_penalty: 5.0
+  target_penalty: 1.0         # per target of the compare's verdict missed (issue 30's, A_d's among them)
 
 validation:
   seeds: []                   # no held-out seeds on the fit's members: the members are the test

@@ -26,17 +26,15 @@ from hdsim.study.objective import (
     TERM_COLUMNS,
     RunCase,
     evaluate,
-    method_scores,
     objective_terms,
     with_duration,
 )
 from hdsim.study.space import Space
 from hdsim.study.sweep import nested
-from hdsim.study.verdict import verdict
 from hdsim.thesis import THESIS
 
 STUDY_NAME = "calibrate"
-VERDICT_COLUMNS = ("targets_met", "targets_judged", "verdict")   # validation.csv, after the terms
+VERDICT_COLUMNS = ("verdict",)        # validation.csv, after the terms: the verdict's line
 
 
 def check_runs(space: Space) -> None:
@@ -186,11 +184,10 @@ def run_study(space: Space, trials: int, out: Path, address: str | None, batch: 
             for r, (duration, seeds) in enumerate(rungs):
                 configs = [with_duration(space.config(t.params), duration) for t in alive]
                 label = f"trials {', '.join(str(t.number) for t in alive)}: {duration:g} s × {seeds} seed(s)"
-                scores = [method_scores(rows) for rows in
-                          evaluate(configs, space.fit_runs(seeds), out, address, label)]
+                rows = evaluate(configs, space.fit_runs(seeds), out, address, label)
                 kept = []
-                for t, sc in zip(alive, scores, strict=True):
-                    terms = objective_terms(sc, space.weights)
+                for t, trial_runs in zip(alive, rows, strict=True):
+                    terms = objective_terms(trial_runs, space.weights)
                     t.set_user_attr("terms", terms)
                     t.set_user_attr("fidelity", [r, duration, seeds])
                     if r == len(rungs) - 1:
@@ -226,7 +223,8 @@ def run_study(space: Space, trials: int, out: Path, address: str | None, batch: 
 def _verdict(terms: dict) -> str:
     return (f"objective {terms['objective']:.3f} (PI {terms['pi_term']:.3f}, nodes "
             f"{terms['node_term']:.3f}, {terms['inversions']} inversions, {terms['diverged']} "
-            f"diverged; {terms['ranking']})")
+            f"diverged, {terms['targets_missed']} of {terms['targets_judged']} targets missed; "
+            f"{terms['ranking']})")
 
 
 def trial_rows(study, space: Space) -> list[dict]:
@@ -291,7 +289,8 @@ def write_trials(study, space: Space, out: Path) -> None:
     note = (f"Best trial {best.number} of the study in this folder: objective {best.value:.4f} on "
             f"{fit_name(space)}, {space.study.duration:g} s\n"
             f"(PI term {terms['pi_term']:.4f}, node term {terms['node_term']:.4f}, "
-            f"{terms['inversions']} inversions, {terms['diverged']} diverged).\n"
+            f"{terms['inversions']} inversions, {terms['diverged']} diverged, "
+            f"{terms['targets_missed']} of {terms['targets_judged']} targets missed).\n"
             f"Ranking: {terms['ranking']}.")
     write_text(out / "best.yaml", constants_yaml(space, best.params, note))
 
@@ -356,11 +355,9 @@ def validate(space: Space, sets: dict[str, dict[str, float]], out: Path,
             run_rows[i] = r
     rows = []
     for (set_name, case, _, _), r in zip(jobs, run_rows, strict=True):
-        terms = objective_terms(method_scores(r), space.weights)
-        judged = verdict(r, list(METHODS))
+        terms = objective_terms(r, space.weights)
         rows.append({"set": set_name, "case": case, **{k: terms[k] for k in TERM_COLUMNS},
-                     "targets_met": judged["met"], "targets_judged": judged["judged"],
-                     "verdict": judged["line"]})
+                     "verdict": terms["verdict"]})
     return rows
 
 

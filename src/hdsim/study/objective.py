@@ -12,6 +12,7 @@ import numpy as np
 
 from hdsim.config import Config
 from hdsim.params import bounded, overlay
+from hdsim.study.verdict import verdict
 from hdsim.thesis import THESIS
 
 METHODS = tuple(THESIS)                              # the thesis's table, in its ranking order
@@ -27,6 +28,7 @@ class ObjectiveWeights:
     node_weight: float = bounded(1.0, lo=0.0, hi=100.0)       # × mean |ln((n_sim+1)/(n_thesis+1))|
     inversion_penalty: float = bounded(0.5, lo=0.0, hi=100.0)  # per pair ranked against the thesis
     diverged_penalty: float = bounded(5.0, lo=0.0, hi=100.0)   # per method with a diverged run
+    target_penalty: float = bounded(1.0, lo=0.0, hi=100.0)     # per target of the verdict missed
 
 
 def method_scores(rows: list[dict]) -> dict[str, dict]:
@@ -46,14 +48,18 @@ def _clipped(pi: float) -> float:
     return PI_CEIL if not math.isfinite(pi) else min(max(pi, PI_FLOOR), PI_CEIL)
 
 
-def objective_terms(scores: dict[str, dict], weights: ObjectiveWeights) -> dict:
-    """Every term of the objective of one trial (scores: method_scores of the five methods).
+def objective_terms(rows: list[dict], weights: ObjectiveWeights) -> dict:
+    """Every term of the objective of one trial, from the rows of all its runs (evaluate's:
+    the five methods, every run and motor; ``method_scores`` of them are the scores).
 
     pi_term = mean over methods of |ln(PI_sim/PI_thesis)|; node_term = mean over the three
     fuzzy networks (FITTED_NODES) of |ln((n_sim + 1)/(n_thesis + 1))| (the +1 keeps an empty
     network finite; Sanner's count and error are in the terms, not in the objective);
-    inversions = pairs of methods ranked against the thesis; objective = pi_term +
-    node_weight·node_term + inversion_penalty·inversions + diverged_penalty·diverged."""
+    inversions = pairs of methods ranked against the thesis; targets_missed = the targets of
+    the compare's verdict (issue 30) judged on these runs and not met, A_d's among them (a run
+    leaving A_d moves no other term); objective = pi_term + node_weight·node_term +
+    inversion_penalty·inversions + diverged_penalty·diverged + target_penalty·targets_missed."""
+    scores = method_scores(rows)
     terms: dict = {}
     for m in METHODS:
         terms[f"pi_{m}"] = scores[m]["pi_index"]
@@ -71,15 +77,21 @@ def objective_terms(scores: dict[str, dict], weights: ObjectiveWeights) -> dict:
     terms["inversions"] = int(inversions)
     terms["diverged"] = int(sum(scores[m]["diverged"] for m in METHODS))
     terms["ranking"] = " < ".join(order)
+    judged = verdict(rows, list(METHODS))
+    terms["targets_met"], terms["targets_judged"] = judged["met"], judged["judged"]
+    terms["targets_missed"] = judged["judged"] - judged["met"]
+    terms["verdict"] = judged["line"]
     terms["objective"] = (terms["pi_term"] + weights.node_weight * terms["node_term"]
                           + weights.inversion_penalty * inversions
-                          + weights.diverged_penalty * terms["diverged"])
+                          + weights.diverged_penalty * terms["diverged"]
+                          + weights.target_penalty * terms["targets_missed"])
     for m in NETWORKS:
         terms[f"f_hat_rel_rms_{m}"] = scores[m]["f_hat_rel_rms"]
     return terms
 
 
-TERM_COLUMNS = ("objective", "pi_term", "node_term", "inversions", "diverged", "ranking",
+TERM_COLUMNS = ("objective", "pi_term", "node_term", "inversions", "diverged", "targets_missed",
+                "targets_met", "targets_judged", "ranking",
                 *(f"pi_{m}" for m in METHODS), *(f"pi_err_{m}" for m in METHODS),
                 *(f"nodes_{m}" for m in NETWORKS), *(f"nodes_err_{m}" for m in NETWORKS),
                 *(f"f_hat_rel_rms_{m}" for m in NETWORKS))

@@ -18,7 +18,6 @@ from hdsim.study.objective import (
     METHODS,
     NETWORKS,
     evaluate,
-    method_scores,
     objective_terms,
     with_duration,
 )
@@ -53,11 +52,10 @@ def outputs(space: Space, samples: np.ndarray, keys: list[str], seeds: list[int]
             out: Path, address: str | None, desc: str) -> np.ndarray:
     """(points, outputs): OUTPUTS of every sample row."""
     configs = [with_duration(space.config(to_params(space, keys, row)), duration) for row in samples]
-    scores = [method_scores(rows) for rows in
-              evaluate(configs, space.fit_runs(len(seeds)), out, address, desc)]
+    rows = evaluate(configs, space.fit_runs(len(seeds)), out, address, desc)
     y = np.empty((len(configs), len(OUTPUTS)))
-    for i, sc in enumerate(scores):
-        terms = objective_terms(sc, space.weights)
+    for i, trial_runs in enumerate(rows):
+        terms = objective_terms(trial_runs, space.weights)
         y[i] = [*(math.log10(min(max(terms[f"pi_{m}"], 1e-3), 1e9))
                   if math.isfinite(terms[f"pi_{m}"]) else 9.0 for m in METHODS),
                 *(terms[f"nodes_{m}"] for m in NETWORKS), terms["inversions"], terms["objective"]]
