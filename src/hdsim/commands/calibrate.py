@@ -13,8 +13,9 @@ its rung, both of every trial so far and of its batch of nine.
 Its objective: mean |ln(PI_sim/PI_thesis)| over the five methods + a node-count term over
 the three fuzzy networks + a penalty per inversion of the thesis's ranking, per method with
 a diverged run and per target of the compare's verdict missed. The best set is then run on
-the held-out members, seeds and random friction profiles the fit never saw, beside the a-priori set (and the trial whose ranking came
-nearest the thesis's, if it is another), each case with the compare's verdict.
+the held-out members, seeds and random friction profiles the fit never saw, beside the
+a-priori set (and the trial whose ranking came nearest the thesis's, if it is another), each
+case with the compare's verdict.
 
 Writes under DIR (default results/calibrate/): study.log (Optuna's journal: a second call
 with a larger --trials continues it; Ctrl-C keeps every finished trial), trials.csv,
