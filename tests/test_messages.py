@@ -9,6 +9,10 @@ from reliability_helpers import _main, _one_line_exit_2
 
 BAD_CONFIG = "plant:\n  kinematic_error_wave: 5\n"       # the field's range is [0, 0.01]
 CLASSLESS = "class C:\n    pass\n"
+TYPO = "sim:\n  durtion: 1\n"                           # an unknown key, in a file of each kind
+TYPO_GRID = "sweep:\n  grid: {sim.seed: [0]}\n" + TYPO
+TWICE = "compare:\n  members: [0, 0]\n"
+UNKNOWN = "config key 'sim.durtion': unknown"
 
 # (command line, what the one line must end with or hold)
 CASES = [
@@ -19,7 +23,19 @@ CASES = [
     (["hdsim", "sweep", "--grid", "./folder/"],
      "config file './folder/': is a folder, not a regular file"),
     (["hdsim", "run", "--controller", "pi", "--config", "./bad.yaml"],
-     "config key 'plant.kinematic_error_wave': expected a value >= 0.0 and <= 0.01, got 5"),
+     "config file './bad.yaml': config key 'plant.kinematic_error_wave': expected a value >= 0.0 "
+     "and <= 0.01, got 5"),
+    # a key the file holds: the file named as typed, then the key's path (was the key alone)
+    (["hdsim", "compare", "--config", "./typo.yaml"], f"config file './typo.yaml': {UNKNOWN}"),
+    (["hdsim", "faults", "--config", "./typo.yaml"], f"config file './typo.yaml': {UNKNOWN}"),
+    (["hdsim", "beyond", "--config", "./typo.yaml"], f"config file './typo.yaml': {UNKNOWN}"),
+    (["hdsim", "sweep", "--grid", "./typo_grid.yaml"], f"config file './typo_grid.yaml': {UNKNOWN}"),
+    (["hdsim", "sensitivity", "--space", "./typo.yaml"],
+     "config file './typo.yaml': config key 'space': expected a mapping of dotted keys to ranges"),
+    (["hdsim", "calibrate", "--space", "./typo.yaml"],
+     "config file './typo.yaml': config key 'space': expected a mapping of dotted keys to ranges"),
+    (["hdsim", "compare", "--config", "./twice.yaml"],
+     "config file './twice.yaml': config key 'compare.members': member 0 given more than once"),
     (["hdsim", "run", "--controller", "pi", "--out", "./file.txt"],
      "--out: ./file.txt cannot be a folder"),
     (["hdsim", "compare", "--out", "./file.txt/sub/"], "--out: ./file.txt/sub/ cannot be a folder"),
@@ -57,6 +73,8 @@ def test_an_error_names_what_was_typed_as_it_was_typed(tmp_path, capsys, monkeyp
     (tmp_path / "file.txt").write_text("")
     (tmp_path / "bad.yaml").write_text(BAD_CONFIG)
     (tmp_path / "classless.py").write_text(CLASSLESS)
+    for name, text in (("typo", TYPO), ("typo_grid", TYPO_GRID), ("twice", TWICE)):
+        (tmp_path / f"{name}.yaml").write_text(text)
     recording = ["--rerun", "off"] if argv[1] in ("run", "compare") else []
     proc = _main(capsys, *argv, *recording, *([] if "--out" in argv else ["--out", "out"]))
     _one_line_exit_2(proc, said)

@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+import functools
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -188,6 +191,29 @@ def read_yaml(path: str | Path) -> dict[str, Any]:
     return data
 
 
+@contextmanager
+def naming_file(path: str | Path | None) -> Iterator[None]:
+    """A ConfigError the block raises about a key ("config key 'sim.durtion': unknown") names
+    the config file ``path`` first, as the user typed it; None (the defaults): as it is."""
+    try:
+        yield
+    except ConfigError as exc:
+        if path is None or not str(exc).startswith("config key "):
+            raise
+        raise ConfigError(f"config file '{path}': {exc}") from None
+
+
+def names_its_file(read: Callable) -> Callable:
+    """Decorator of a reader whose first argument is a config file's path: its errors about
+    a key name the file (``naming_file``)."""
+    @functools.wraps(read)
+    def reader(path, *args, **kwargs):
+        with naming_file(path):
+            return read(path, *args, **kwargs)
+
+    return reader
+
+
 def merged(data: dict[str, Any], **sections: dict[str, Any]) -> dict[str, Any]:
     """A config mapping (as read from YAML) with ``sections`` (section → mapping: the command
     line's values) laid over it, so that both are checked at once: a value that is valid only
@@ -203,6 +229,7 @@ def merged(data: dict[str, Any], **sections: dict[str, Any]) -> dict[str, Any]:
     return out
 
 
+@names_its_file
 def load_config(path: str | Path | None = None, **overrides: dict[str, Any]) -> Config:
     """The defaults, then the YAML file at ``path``, then ``overrides``, laid over each other
     and checked.

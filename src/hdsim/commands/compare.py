@@ -34,6 +34,7 @@ from hdsim.cli import (
     parse_methods,
 )
 from hdsim.commands import CONFIGS
+from hdsim.config import naming_file
 from hdsim.sim.simulator import check_runs
 from hdsim.study.compare import (
     check_members,
@@ -68,7 +69,8 @@ def main(argv: list[str] | None = None) -> int:
             seeds = check_count(args, "seeds", 1, MAX_SEEDS)
         if args.members is not None:
             members = parse_members(args.members)
-        check_members(config, members, "--members" if args.members else "config key 'compare.members'")
+        with naming_file(args.config or constants):
+            check_members(config, members, "--members" if args.members else "config key 'compare.members'")
         workers, out = check_batch(args, "compare", "cache", "runs", "figures")
         check_kept(args.config, out / "config.yaml", config_text(config, methods, seeds, members))
         check_runs([config])

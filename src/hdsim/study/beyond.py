@@ -11,7 +11,7 @@ import numpy as np
 from scipy import stats
 
 from hdsim.cli import experiment_section, section_methods, section_seeds
-from hdsim.config import Config, merged, read_yaml
+from hdsim.config import Config, merged, names_its_file, read_yaml
 from hdsim.params import ConfigError, overlay
 from hdsim.sim.metrics import METRIC_NAMES
 
@@ -27,6 +27,7 @@ class Case:
     against: str        # the case whose fuzzy-wavelet is the baseline
 
 
+@names_its_file
 def read_beyond_config(path: Path, **overrides: dict) -> tuple[list[Case], int, Config]:
     """The cases (``overrides``, section → mapping, laid over the file's base and each case's
     config), seeds, the base config."""

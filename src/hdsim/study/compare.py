@@ -17,7 +17,7 @@ import numpy as np
 import yaml
 
 from hdsim.cli import MAX_SEEDS, UsageError, experiment_section, section_methods, section_seeds
-from hdsim.config import Config, merged, read_yaml
+from hdsim.config import Config, merged, names_its_file, read_yaml
 from hdsim.controllers.python_api import folder_name
 from hdsim.friction.profiles import PROFILE_FIELDS, ProfileParams, has_members
 from hdsim.params import ConfigError, overlay, short
@@ -37,6 +37,7 @@ EXTRA_COLUMNS = {   # compare.csv's columns after the metrics: name → meaning 
 CSV_COLUMNS = ("method", "seed", "motor", *METRIC_NAMES, *EXTRA_COLUMNS)
 
 
+@names_its_file
 def read_compare_config(path: Path, **overrides: dict
                         ) -> tuple[Config, list[str], int, list[int] | None]:
     """The file's config with ``overrides`` (section → mapping) laid over it, methods, seeds
@@ -59,17 +60,19 @@ MEMBER_MAX = int(next(f for f in dataclasses.fields(ProfileParams) if f.name == 
 
 
 def checked_members(members: list[int], what: str) -> list[int]:
-    """A list of family members, each once, in [0, MEMBER_MAX], at most MAX_SEEDS of them."""
+    """A list of family members, each once, in [0, MEMBER_MAX], at most MAX_SEEDS of them;
+    else an error about ``what`` (``_members_error``)."""
+    error = _members_error(what)
     if not members:
-        raise UsageError(f"{what}: expected at least one member")
+        raise error(f"{what}: expected at least one member")
     if len(members) > MAX_SEEDS:
-        raise UsageError(f"{what}: {len(members)} members, at most {MAX_SEEDS}")
+        raise error(f"{what}: {len(members)} members, at most {MAX_SEEDS}")
     bad = [m for m in members if not 0 <= m <= MEMBER_MAX]
     if bad:
-        raise UsageError(f"{what}: member {bad[0]} outside [0, {MEMBER_MAX}]")
+        raise error(f"{what}: member {bad[0]} outside [0, {MEMBER_MAX}]")
     twice = sorted({m for m in members if members.count(m) > 1})
     if twice:
-        raise UsageError(f"{what}: member {twice[0]} given more than once")
+        raise error(f"{what}: member {twice[0]} given more than once")
     return members
 
 
@@ -90,12 +93,18 @@ def parse_members(text: str) -> list[int]:
     return checked_members(members, "--members")
 
 
+def _members_error(what: str) -> type[Exception]:
+    """A wrong member is a UsageError of the option ``what`` (``--members``), else a
+    ConfigError of a config key (which ``naming_file`` then names the file of)."""
+    return UsageError if what.startswith("--") else ConfigError
+
+
 def check_members(config: Config, members: list[int] | None, what: str = "--members") -> None:
     """Members need a profile that has them (one that reads ``friction.profile.seed``)."""
     name = config.friction.profile.name
     if members is not None and not has_members(name):
         having = ", ".join(n for n in PROFILE_FIELDS if has_members(n))
-        raise UsageError(f"{what}: friction profile {name!r} has no family members "
+        raise _members_error(what)(f"{what}: friction profile {name!r} has no family members "
                          f"(profiles with members: {having})")
 
 

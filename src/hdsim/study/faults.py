@@ -11,7 +11,7 @@ import numpy as np
 import pyarrow.parquet as pq
 
 from hdsim.cli import experiment_section, section_methods
-from hdsim.config import Config, merged, read_yaml
+from hdsim.config import Config, merged, names_its_file, read_yaml
 from hdsim.controllers.python_api import folder_name
 from hdsim.params import ConfigError, overlay
 from hdsim.plant.faults import MAX_FAULTS, FaultParams
@@ -39,6 +39,7 @@ def case_motors(case: Case) -> list[int]:
     return sorted({f.motor for f in case if f.kind not in ("none", "payload")}) or [1]
 
 
+@names_its_file
 def read_config(path: Path, **overrides: dict) -> tuple[Config, list[str], list[Case]]:
     """The file's config (``overrides``, section → mapping, laid over it), methods, cases."""
     data = read_yaml(path)

@@ -10,7 +10,7 @@ from pathlib import Path
 
 from hdsim import code_fingerprint
 from hdsim.cli import UsageError, experiment_section
-from hdsim.config import Config, merged, read_yaml
+from hdsim.config import Config, merged, names_its_file, read_yaml
 from hdsim.friction.profiles import has_members
 from hdsim.params import ConfigError, bounded, overlay, to_dict
 from hdsim.study.objective import ObjectiveWeights
@@ -154,6 +154,7 @@ def _constant(base: Config, key: str, entry) -> Constant:
                     None if step is None else float(step))
 
 
+@names_its_file
 def read_space(path: Path, seeds: int | None = None, duration: float | None = None) -> Space:
     """The space file: ``space`` (dotted key → low, high, log), ``study``, ``objective`` and
     ``validation`` sections, beside config sections that override hdsim's defaults."""

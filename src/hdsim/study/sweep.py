@@ -11,7 +11,7 @@ from pathlib import Path
 import numpy as np
 
 from hdsim.cli import experiment_section, section_methods, section_seeds
-from hdsim.config import Config, merged, read_yaml
+from hdsim.config import Config, merged, names_its_file, read_yaml
 from hdsim.controllers.python_api import folder_name
 from hdsim.params import ConfigError, overlay, short
 
@@ -27,6 +27,7 @@ def nested(dotted: str, value) -> dict:
     return out
 
 
+@names_its_file
 def read_grid(path: Path, **overrides: dict) -> tuple[Config, list[str], int, dict[str, list]]:
     """The file's base config (``overrides``, section → mapping, laid over it), methods, seeds
     and grid, every grid value checked."""
