@@ -6,6 +6,7 @@ import errno
 import fcntl
 import json
 import os
+from pathlib import Path
 
 import pytest
 
@@ -89,7 +90,7 @@ def test_a_stopped_batch_has_recorded_every_run_file_before_writing_it(tmp_path,
     out = tmp_path / "o"
     config = load_config(sim={"duration": 0.05})
     jobs = [batch.Job(config, m, out / "runs" / m / "seed0") for m in ("pi", "pid")]
-    with out_lock(out, "a compare"):
+    with out_lock(out, "a compare", ()):
         def stop(i, result):
             raise KeyboardInterrupt
 
@@ -116,7 +117,7 @@ def test_a_dangling_lock_symlink_creates_nothing(tmp_path):
     out = tmp_path / "o"
     out.mkdir()
     (out / ".lock").symlink_to(tmp_path / "made_through_the_link")
-    with pytest.raises(UsageError, match="symbolic link"), out_lock(out, "a test"):
+    with pytest.raises(UsageError, match="symbolic link"), out_lock(out, "a test", ()):
         pass
     assert not (tmp_path / "made_through_the_link").exists()
 
@@ -173,3 +174,128 @@ def test_a_file_of_the_users_where_results_go_is_refused_and_kept(tmp_path, caps
     assert (out / name).read_text() == "the user's own\n"
     assert not list(out.glob("*.parquet")) and not (out / "runs").exists()
     assert _files(out) == [name]                # refused under the lock, before its claim
+
+
+# every command that writes an --out: its command line (the out appended) and one file it writes
+SWEEP_GRID = "sweep:\n  methods: [pi]\n  grid: {sim.seed: [0]}\nsim:\n  duration: 0.1\n"
+EVERY_COMMAND = {
+    "run": (["hdsim.__main__", "run", *RUN], "summary.json"),
+    "compare": (["experiments.compare", "--duration", "0.1", "--methods", "pi", "--workers", "1",
+                 "--rerun", "off"], "compare.md"),
+    "sweep": (["experiments.sweep", "--grid", "{grid}", "--workers", "1"], "sweep.csv"),
+    "faults": (["experiments.faults", "--duration", "0.1", "--methods", "pi", "--workers", "1"],
+               "faults.csv"),
+    "beyond": (["experiments.beyond", "--duration", "0.1", "--workers", "1"], "beyond.md"),
+    "sensitivity": (["experiments.sensitivity", "--duration", "0.1", "--workers", "1"], "morris.csv"),
+    "calibrate": (["experiments.calibrate", "--duration", "0.1", "--trials", "1", "--workers", "1"],
+                  "best.yaml"),
+    "identify": (["experiments.identify"], "identify.json"),
+    "trace-structure": (["hdsim.__main__", "trace-structure", "--method", "fuzzy-rbf",
+                         "--duration", "0.1"], "trace_fuzzy-rbf_seed0_motor1.png"),
+}
+
+
+def _command(tmp_path, command):
+    (tmp_path / "grid.yaml").write_text(SWEEP_GRID)
+    argv, written = EVERY_COMMAND[command]
+    return [a.format(grid=tmp_path / "grid.yaml") for a in argv], written
+
+
+@pytest.mark.parametrize("command", EVERY_COMMAND)
+def test_every_command_refuses_to_replace_a_file_of_the_users(tmp_path, capsys, command):
+    """Only run and compare refused a file no record lists where their results go: sweep,
+    faults, beyond, sensitivity and calibrate replaced the user's sweep.csv (…) and identify
+    and trace-structure took no lock at all. One path now (cli.out_lock's ``files``)."""
+    argv, written = _command(tmp_path, command)
+    out = tmp_path / "mine"
+    out.mkdir()
+    (out / written).write_text("the user's own\n")
+    code, err = _main(capsys, *argv, "--out", str(out))
+    _one_line_exit_2(code, err, str(out), f"a {written} that hdsim did not write there")
+    assert (out / written).read_text() == "the user's own\n"
+    assert _files(out) == [written]                   # refused before its claim: nothing made
+
+
+@pytest.mark.parametrize("command", EVERY_COMMAND)
+def test_every_command_refuses_a_folder_of_another_commands_results(tmp_path, capsys, command):
+    argv, _ = _command(tmp_path, command)
+    out = tmp_path / "theirs"
+    out.mkdir()
+    other = "a sweep" if command == "compare" else "a compare"
+    (out / "table.csv").write_text("hours of work\n")
+    (out / RESULTS_RECORD).write_text(json.dumps({"kind": other, "files": ["table.csv"]}))
+    before = {f: (out / f).read_bytes() for f in _files(out)}
+    code, err = _main(capsys, *argv, "--out", str(out))
+    _one_line_exit_2(code, err, str(out), f"holds {other}'s results")
+    assert {f: (out / f).read_bytes() for f in _files(out)} == before
+
+
+def _places(tmp_path, results):
+    """(an --out in a folder of hdsim's own, what the one line says) by name."""
+    import sysconfig
+
+    from hdsim import PACKAGE, REPO_ROOT
+    from hdsim.kernel_cache import cache_roots
+
+    kernels = Path(os.environ.get("NUMBA_CACHE_DIR") or cache_roots(REPO_ROOT)[0])
+    (tmp_path / "link").symlink_to(PACKAGE)
+    places = {"root": (Path("/"), "top of the file system"),
+              "root by ..": (tmp_path / ".." / ".." / ".." / ".." / ".." / "..", "top of the file system"),
+              "package": (PACKAGE / "new_out", "hdsim's package"),
+              "package through a symlink": (tmp_path / "link" / "new_out", "hdsim's package"),
+              "site-packages": (Path(sysconfig.get_paths()["purelib"]) / "new_out", "installed packages"),
+              "kernel cache": (kernels / "new_out", "compiled kernels' cache"),
+              "run cache": (results / "cache", "run cache"),
+              "run cache entry": (results / "cache" / "new_out", "run cache")}
+    if REPO_ROOT is not None:
+        places |= {"checkout": (REPO_ROOT, "top of hdsim's checkout"),
+                   "source": (REPO_ROOT / "src" / "new_out", "checkout's source"),
+                   "docs": (REPO_ROOT / "docs" / "new_out", "checkout's source"),
+                   "experiments": (REPO_ROOT / "experiments" / "new_out", "checkout's source")}
+    return places
+
+
+PLACES = ["root", "root by ..", "package", "package through a symlink", "site-packages",
+          "kernel cache", "run cache", "run cache entry", "checkout", "source", "docs", "experiments"]
+
+
+@pytest.mark.parametrize("place", PLACES)
+def test_an_out_in_hdsims_own_folders_is_refused_and_nothing_made(tmp_path, capsys, place):
+    """``--out /``, into the source, the installed package, a run cache or the kernel cache
+    were accepted (a run wrote its parquet files into src/hdsim/)."""
+    results = tmp_path / "c"                         # a compare's folder, as far as the check goes
+    (results / "cache").mkdir(parents=True)
+    (results / RESULTS_RECORD).write_text(json.dumps({"kind": "a compare", "files": []}))
+    places = _places(tmp_path, results)
+    if place not in places:
+        pytest.skip("hdsim runs from an installed package: no checkout")
+    out, words = places[place]
+    existed = os.path.lexists(out)
+    cache_before = _files(results)
+    code, err = _main(capsys, "hdsim.__main__", "run", *RUN, "--out", str(out))
+    _one_line_exit_2(code, err, f"--out: {out} ", words)
+    assert os.path.lexists(out) == existed
+    assert _files(results) == cache_before
+
+
+@pytest.mark.parametrize("command", EVERY_COMMAND)
+def test_every_command_refuses_an_out_at_the_top_of_the_file_system(tmp_path, capsys, command):
+    argv, _ = _command(tmp_path, command)
+    before = sorted(os.listdir("/"))
+    code, err = _main(capsys, *argv, "--out", "/")
+    _one_line_exit_2(code, err, "--out: / is the top of the file system")
+    assert sorted(os.listdir("/")) == before
+
+
+def test_the_checkouts_folders_are_those_git_keeps():
+    import subprocess
+
+    from hdsim import REPO_ROOT
+    from hdsim.cli import CHECKOUT_FOLDERS
+
+    if REPO_ROOT is None or not (REPO_ROOT / ".git").exists():
+        pytest.skip("not a git checkout")
+    tracked = subprocess.run(["git", "ls-files"], cwd=REPO_ROOT, capture_output=True, text=True,
+                             check=True).stdout.split("\n")
+    folders = {name.split("/")[0] for name in tracked if "/" in name}
+    assert set(CHECKOUT_FOLDERS) == folders | {".git"}

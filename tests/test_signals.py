@@ -215,3 +215,30 @@ def test_a_real_scheduler_passes_the_check(capsys):
                       scheduler_kwargs={"dashboard": False}) as cluster:
         check_scheduler(cluster.scheduler_address)
     assert "no workers yet" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("command", ["hdsim run", "experiments.compare"])
+def test_a_second_ctrl_c_during_the_shutdown_of_the_first_ends_in_one_line(tmp_path, command):
+    """Ctrl-C pressed again (and again) while the first one's shutdown runs: the process still
+    ends within STOP_S, exit code 130, with one line saying it was interrupted and no
+    traceback (a second KeyboardInterrupt raised in the shutdown's own code printed one)."""
+    marker = tmp_path / "stuck"
+    path = tmp_path / "stuck.py"
+    path.write_text(STUCK.format(how="asleep", marker=str(marker), loop=LOOPS["asleep"]))
+    common = ["--duration", "5", "--rerun", "off", "--out", str(tmp_path / "o")]
+    if command == "hdsim run":
+        proc = _start(["-m", "hdsim", "run", "--controller", f"{path}:Stuck", *common])
+    else:
+        proc = _start(["-m", "experiments.compare", "--methods", f"{path}:Stuck,pi",
+                       "--workers", "1", *common])
+    _wait_for(marker.exists, proc)
+    t0 = time.monotonic()
+    proc.send_signal(signal.SIGINT)
+    while proc.poll() is None and time.monotonic() - t0 < 10:
+        time.sleep(0.005)
+        proc.send_signal(signal.SIGINT)              # every 5 ms until it has ended
+    elapsed = time.monotonic() - t0
+    stdout, stderr = proc.communicate(timeout=30)
+    said = [ln for ln in (stdout + stderr).splitlines() if ln.startswith("interrupted")]
+    assert proc.returncode == 130 and elapsed < STOP_S, (elapsed, stderr)
+    assert "Traceback" not in stderr and len(said) == 1, stdout + stderr

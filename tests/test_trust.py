@@ -477,15 +477,15 @@ def test_an_error_building_the_run_leaves_nothing_behind(tmp_path, capsys, comma
 def test_an_error_inside_the_lock_removes_the_folders_it_made_and_nothing_else(tmp_path):
     from hdsim.cli import out_lock
 
-    with pytest.raises(ConfigError), out_lock(tmp_path / "a" / "b", "a test"):
+    with pytest.raises(ConfigError), out_lock(tmp_path / "a" / "b", "a test", ()):
         raise ConfigError("found late")
     assert not (tmp_path / "a").exists()
     kept = tmp_path / "kept"
     kept.mkdir()
-    with pytest.raises(ConfigError), out_lock(kept, "a test"):
+    with pytest.raises(ConfigError), out_lock(kept, "a test", ()):
         raise ConfigError("found late")
     assert kept.is_dir()                                 # not made by it: stays
-    with pytest.raises(ConfigError), out_lock(tmp_path / "c", "a test"):
+    with pytest.raises(ConfigError), out_lock(tmp_path / "c", "a test", ()):
         (tmp_path / "c" / "result.csv").write_text("done before the error")
         raise ConfigError("found late")
     assert (tmp_path / "c" / "result.csv").exists()      # what was finished stays

@@ -128,11 +128,54 @@ def duration_override(args) -> dict:
     return {} if args.duration is None else {"duration": args.duration}
 
 
+# the checkout's own folders (tests/test_ownership.py holds them to what git keeps there)
+CHECKOUT_FOLDERS = (".ci", ".git", "bench", "docs", "examples", "experiments", "models", "src",
+                    "tests", "tools")
+
+
+def hdsims_own_folders() -> list[tuple[Path, str]]:
+    """(folder, what it is) of every folder whose files are hdsim's own or its Python's, in
+    which no --out may lie: the package, the installed packages beside it, the checkout's
+    source and the compiled kernels' caches."""
+    import sysconfig
+
+    from hdsim import PACKAGE, REPO_ROOT
+    from hdsim.kernel_cache import cache_roots
+
+    owned = [(PACKAGE, "hdsim's package"),
+             *((Path(sysconfig.get_paths()[k]), "the installed packages") for k in ("purelib", "platlib"))]
+    if REPO_ROOT is not None:
+        owned += [(REPO_ROOT / name, "the checkout's source") for name in CHECKOUT_FOLDERS]
+    kernels = [*cache_roots(REPO_ROOT), *([Path(os.environ["NUMBA_CACHE_DIR"])]
+                                          if os.environ.get("NUMBA_CACHE_DIR") else [])]
+    return owned + [(folder, "the compiled kernels' cache") for folder in kernels]
+
+
+def check_place(out: Path) -> None:
+    """``out`` is not ``/``, nor the checkout's top folder, nor in one of
+    ``hdsims_own_folders`` (symlinks and ``..`` resolved); else a UsageError, before anything
+    is made. (A run cache, ``cache/`` of a results folder: ``_check_not_inside_results``.)"""
+    from hdsim import REPO_ROOT
+
+    real = Path(os.path.realpath(out))
+    if real == Path(real.anchor):
+        raise UsageError(f"--out: {out} is the top of the file system; choose a folder of its own")
+    if REPO_ROOT is not None and real == Path(os.path.realpath(REPO_ROOT)):
+        raise UsageError(f"--out: {out} is the top of hdsim's checkout; choose a folder of its own "
+                         "(results/… is where results go)")
+    for folder, what in hdsims_own_folders():
+        place = Path(os.path.realpath(folder))
+        if real == place or place in real.parents:
+            raise UsageError(f"--out: {out} is inside {what} ({folder}), which no command writes "
+                             "into; choose another --out")
+
+
 def check_writable(out: Path, *inside: str) -> None:
-    """``out`` (and ``out/f`` for each folder name f of ``inside``: cache, runs, …) is, or can
-    be made, a folder this process can write: checked before anything is simulated, by
-    making (and removing) a folder where the first missing part would go, so that a later
-    error leaves nothing."""
+    """``out`` (and ``out/f`` for each folder name f of ``inside``: cache, runs, …) is a
+    place for results (``check_place``) and is, or can be made, a folder this process can
+    write: checked before anything is simulated, by making (and removing) a folder where
+    the first missing part would go, so that a later error leaves nothing."""
+    check_place(out)
     for folder in inside:
         check_writable(out / folder)
     here = Path(os.path.abspath(out))
@@ -167,25 +210,29 @@ def check_kept(given: Path | None, written: Path, text: str) -> None:
 
 
 @contextmanager
-def out_lock(out: Path, what: str, files: Iterable[Path] = ()):
+def out_lock(out: Path, what: str, files: Iterable[Path]):
     """Hold ``out/.lock`` while the command ``what`` ("a compare") writes there: a second one
     into the same folder stops at once with one line (exit code 2) instead of computing
     everything twice. The lock is the kernel's (flock): it goes with the process, even a
     killed one. A folder another command's results live in (``out`` holds them, or a folder
     above it lists files under it) is refused in one line, and ``out`` is recorded as
     ``what``'s (``sim.io.claim_results``). ``.lock`` is opened without following a symlink
-    (one hdsim did not make is refused). ``files``, the files the block will write, may
-    replace none that no record lists (``sim.io.refuse_unrecorded``). A block that raises
-    before it wrote anything, or a refusal, leaves no folder this call made (nor its .lock)."""
+    (one hdsim did not make is refused). ``files``, every file the block may write (each
+    command's ``result_files``), may replace none that no record lists
+    (``sim.io.refuse_unrecorded``), and are recorded before the block runs, so that a command
+    stopped half-way leaves none of its files unrecorded. A block that raises before it wrote
+    anything, or a refusal, leaves no folder this call made (nor its .lock)."""
     from hdsim.sim.io import (
         LOCK,
         RESULTS_RECORD,
         claim_results,
         make_folders,
+        record_results,
         refuse_unrecorded,
         remove_folders,
     )
 
+    files = list(files)
     _check_not_inside_results(out)
     made: list[Path] = []
     emptied = True                       # until the block has run: a refusal removes them
@@ -210,6 +257,7 @@ def out_lock(out: Path, what: str, files: Iterable[Path] = ()):
                 f.write(f"{what} (pid {os.getpid()})\n")
                 f.flush()
                 claim_results(out, what)
+                record_results(out, files)
                 claimed = True
                 emptied = False
                 try:
@@ -261,13 +309,17 @@ def _check_kind(out: Path, what: str) -> None:
 
 
 def _check_not_inside_results(out: Path) -> None:
-    """No folder above ``out`` records results of its own under ``out``."""
+    """No folder above ``out`` records results of its own under ``out``, nor is ``out`` in
+    the run cache (``cache/``) of a folder that holds results."""
     from hdsim.sim.io import results_record
 
     here = Path(os.path.abspath(out))
     for folder in here.parents:
         kind, names = results_record(folder)
         under = here.relative_to(folder).as_posix() + "/"
+        if kind is not None and under.split("/")[0] == "cache":
+            raise UsageError(f"--out: {out} is in the run cache of {folder}, which holds {kind}'s "
+                             "results; choose another --out")
         if any(n.startswith(under) for n in names):
             raise UsageError(f"--out: {out} is inside {folder}, which holds {kind}'s results; "
                              "choose another --out")

@@ -207,9 +207,9 @@ def names_its_file(read: Callable) -> Callable:
     """Decorator of a reader whose first argument is a config file's path: its errors about
     a key name the file (``naming_file``)."""
     @functools.wraps(read)
-    def reader(path, *args, **kwargs):
-        with naming_file(path):
-            return read(path, *args, **kwargs)
+    def reader(*args, **kwargs):
+        with naming_file(args[0] if args else kwargs.get("path")):
+            return read(*args, **kwargs)
 
     return reader
 

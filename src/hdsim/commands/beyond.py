@@ -31,7 +31,7 @@ from hdsim.cli import (
 )
 from hdsim.commands import CONFIGS
 from hdsim.sim.simulator import check_runs
-from hdsim.study.beyond import beyond, read_beyond_config
+from hdsim.study.beyond import beyond, plan, read_beyond_config, result_files
 
 DEFAULT_CONFIG = CONFIGS / "beyond.yaml"
 
@@ -54,7 +54,7 @@ def main(argv: list[str] | None = None) -> int:
             raise UsageError("beyond.seeds: intervals and paired tests need at least 2 seeds")
         workers, out = check_batch(args, "beyond", "cache", "runs")
         check_runs(c.config for c in cases)
-        with out_lock(out, "a beyond experiment"):
+        with out_lock(out, "a beyond experiment", result_files(plan(cases, seeds, out)[1], out)):
             return beyond(cases, seeds, out, workers, args.scheduler)
 
     return main_guard(body)

@@ -38,7 +38,7 @@ from hdsim.cli import (
     require_extra,
 )
 from hdsim.commands import CONFIGS
-from hdsim.study.calibrate import MAX_TRIALS, calibrate, check_journal, check_runs
+from hdsim.study.calibrate import MAX_TRIALS, calibrate, check_journal, check_runs, result_files
 from hdsim.study.space import read_space
 
 DEFAULT_SPACE = CONFIGS / "calibrate.yaml"
@@ -68,7 +68,7 @@ def main(argv: list[str] | None = None) -> int:
         workers, out = check_batch(args, "calibrate", "cache")
         check_runs(space)
         check_journal(out / "study.log")
-        with out_lock(out, "a calibrate"):
+        with out_lock(out, "a calibrate", result_files(out)):
             return calibrate(space, args.trials, out, workers, args.scheduler, args.timeout,
                              not args.best_only)
 

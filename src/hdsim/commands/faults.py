@@ -28,7 +28,7 @@ from hdsim.cli import (
 )
 from hdsim.commands import CONFIGS
 from hdsim.sim.simulator import check_runs
-from hdsim.study.faults import read_config, run
+from hdsim.study.faults import plan, read_config, result_files, run
 
 DEFAULT_CONFIG = CONFIGS / "faults.yaml"
 
@@ -49,7 +49,7 @@ def main(argv: list[str] | None = None) -> int:
             methods = parse_methods(args.methods)
         workers, out = check_batch(args, "faults", "cache", "runs")
         check_runs([config])
-        with out_lock(out, "a faults experiment"):
+        with out_lock(out, "a faults experiment", result_files(plan(config, methods, faults, out)[1], out)):
             return run(config, methods, faults, out, workers, args.scheduler)
 
     return main_guard(body)

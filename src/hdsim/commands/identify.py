@@ -16,8 +16,10 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
-from hdsim.cli import Parser, check_duration_out, check_writable, main_guard
+from hdsim.cli import Parser, check_duration_out, check_writable, main_guard, out_lock
 from hdsim.config import load_config
+
+WRITTEN = ("identify.json", "bode.png", "amplifier.png", "friction_speed.png")
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -37,11 +39,12 @@ def main(argv: list[str] | None = None) -> int:
         from hdsim.sim.io import write_text
         from hdsim.viz.identification import amplifier_plot, bode_plot, friction_speed_plot
 
-        result = identify(config)
-        write_text(out / "identify.json", json.dumps(result, indent=2) + "\n")
-        bode_plot(result, out / "bode.png")
-        amplifier_plot(result, out / "amplifier.png")
-        friction_speed_plot(config, config.adaptive.c_hat, out / "friction_speed.png")
+        with out_lock(out, "an identification", [out / name for name in WRITTEN]):
+            result = identify(config)
+            write_text(out / "identify.json", json.dumps(result, indent=2) + "\n")
+            bode_plot(result, out / "bode.png")
+            amplifier_plot(result, out / "amplifier.png")
+            friction_speed_plot(config, config.adaptive.c_hat, out / "friction_speed.png")
         for m in result["motors"]:
             fr = m["time_domain_with_friction"]
             print(f"motor {m['motor']}: J_p {m['J_p']:.4e} V·s²/rad, c_p {m['c_p']:.4e} V·s/rad "

@@ -51,7 +51,6 @@ def main(argv: list[str] | None = None) -> int:
 
         from hdsim.sim.io import (
             config_yaml,
-            record_results,
             remove_stale_temporaries,
             replace_results,
             write_run,
@@ -80,7 +79,6 @@ def main(argv: list[str] | None = None) -> int:
             with signals.stop_on_signals() as stop:
                 result = simulate(config, args.controller, stop, on_chunk=live)
             with signals.keeping():              # after a signal too: the watchdog waits for it
-                record_results(out, files)           # before they are written
                 write_run(result, out)
                 replace_results(out, files)
                 if logger:

@@ -31,7 +31,7 @@ from hdsim.cli import (
     require_extra,
 )
 from hdsim.commands.calibrate import DEFAULT_SPACE
-from hdsim.study.sensitivity import check_counts, sensitivity
+from hdsim.study.sensitivity import check_counts, result_files, sensitivity
 from hdsim.study.space import read_space
 
 
@@ -54,7 +54,7 @@ def main(argv: list[str] | None = None) -> int:
         check_duration(args)
         check_counts(space, args.seeds, args.trajectories, args.samples, args.top)
         workers, out = check_batch(args, "sensitivity")
-        with out_lock(out, "a sensitivity analysis"):
+        with out_lock(out, "a sensitivity analysis", result_files(out)):
             return sensitivity(space, out, workers, args.scheduler, args.duration, args.seeds,
                                args.trajectories, args.samples, args.top)
 

@@ -24,7 +24,7 @@ from hdsim.cli import (
     out_lock,
 )
 from hdsim.sim.simulator import check_runs
-from hdsim.study.sweep import plan, read_grid, sweep
+from hdsim.study.sweep import plan, read_grid, result_files, sweep
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -41,7 +41,7 @@ def main(argv: list[str] | None = None) -> int:
         workers, out = check_batch(args, "sweep", "cache", "runs", "figures")
         cases, jobs = plan(base, methods, seeds, grid, out)
         check_runs(job.config for job in jobs)
-        with out_lock(out, "a sweep"):
+        with out_lock(out, "a sweep", result_files(jobs, grid, out)):
             return sweep(cases, jobs, methods, grid, out, workers, args.scheduler)
 
     return main_guard(body)

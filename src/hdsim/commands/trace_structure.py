@@ -14,7 +14,15 @@ from __future__ import annotations
 from pathlib import Path
 
 from hdsim.catalog import check_controller
-from hdsim.cli import Parser, UsageError, check_duration_out, given, main_guard
+from hdsim.cli import (
+    Parser,
+    UsageError,
+    check_duration_out,
+    check_writable,
+    given,
+    main_guard,
+    out_lock,
+)
 from hdsim.config import load_config
 
 
@@ -39,18 +47,19 @@ def main(argv: list[str] | None = None) -> int:
         config = load_config(args.config, sim={"seed": args.seed,
                                                "duration": args.duration or 60.0})
         out = args.out or Path("results") / "trace"
+        check_writable(out)
 
         from hdsim.viz.structure import summary, trace_run
         from hdsim.viz.structure_plot import trace_figure
 
-        try:
-            trace = trace_run(config, args.method, args.motor)
-        except ValueError as exc:
-            raise UsageError(f"--method: {exc}") from None
-        print(summary(trace))
-        out.mkdir(parents=True, exist_ok=True)
         path = out / f"trace_{args.method}_seed{args.seed}_motor{args.motor}.png"
-        trace_figure(trace, path)
+        with out_lock(out, "a structure trace", [path]):    # the other traces' figures stay
+            try:
+                trace = trace_run(config, args.method, args.motor)
+            except ValueError as exc:
+                raise UsageError(f"--method: {exc}") from None
+            print(summary(trace))
+            trace_figure(trace, path)
         print(f"wrote {path}")
         return 0
 

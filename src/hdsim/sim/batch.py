@@ -322,6 +322,15 @@ def _distributed(jobs, entries, todo, results, bar, workers, scheduler, done) ->
         except (OSError, TimeoutError) as exc:     # gone since check_scheduler asked it
             raise SchedulerLost(f"the Dask scheduler {scheduler} went away before the runs "
                                 f"started ({short(str(exc), 60)}); no run was sent to it") from None
+        except RuntimeError as exc:                # "Nanny failed to start": a local worker
+            if scheduler or signals.signalled():   # process ended as it started (SIGTERM, OOM)
+                raise
+            signals.kill_children()                # the workers that did start
+            finished = sum(r is not None for r in results)
+            raise SchedulerLost(f"the local Dask cluster did not start ({str(exc).rstrip('.')}: a "
+                                f"worker process ended): {finished} of {len(jobs)} runs done "
+                                f"(kept in the cache), {len(jobs) - finished} did not; run the "
+                                "command again to compute them") from None
     except BaseException:              # Ctrl-C or a failed compile: close it once it is up
         if starting and not signals.signalled():
             starting[0].add_done_callback(_close_started)
@@ -360,7 +369,8 @@ def _distributed(jobs, entries, todo, results, bar, workers, scheduler, done) ->
 
 
 class SchedulerLost(ConfigError):
-    """The Dask scheduler went away during a batch; the runs finished before are cached."""
+    """The Dask scheduler went away during a batch, or the local cluster did not start; the
+    runs finished before are cached."""
 
 
 def _checked(result: Result | OtherCode) -> Result:

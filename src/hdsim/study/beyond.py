@@ -62,9 +62,9 @@ def read_beyond_config(path: Path, **overrides: dict) -> tuple[list[Case], int, 
     return cases, seeds, base
 
 
-def beyond(cases: list[Case], seeds: int, out: Path, workers: int, scheduler: str | None = None) -> int:
-    from hdsim.sim.batch import Job, run_files, run_jobs
-    from hdsim.sim.io import replace_results, write_csv, write_text
+def plan(cases: list[Case], seeds: int, out: Path) -> tuple[list, list]:
+    """The (case, method, seed) and the Job of every run."""
+    from hdsim.sim.batch import Job
 
     keys, jobs = [], []
     for c in cases:
@@ -75,6 +75,21 @@ def beyond(cases: list[Case], seeds: int, out: Path, workers: int, scheduler: st
                 keys.append((c.name, m, seed))
                 folder = out / "runs" / c.name.replace(" ", "_") / m / f"seed{seed}"
                 jobs.append(Job(overlay(c.config, {"sim": {"seed": seed}}), m, folder))
+    return keys, jobs
+
+
+def result_files(jobs: list, out: Path) -> list[Path]:
+    """Every file the beyond experiment of ``jobs`` writes under ``out``."""
+    from hdsim.sim.batch import run_files
+
+    return [*run_files(jobs), out / "beyond.csv", out / "beyond.md"]
+
+
+def beyond(cases: list[Case], seeds: int, out: Path, workers: int, scheduler: str | None = None) -> int:
+    from hdsim.sim.batch import run_jobs
+    from hdsim.sim.io import replace_results, write_csv, write_text
+
+    keys, jobs = plan(cases, seeds, out)
     results = run_jobs(jobs, out / "cache", "beyond", workers, scheduler)
     rows = [{"case": case, "method": m, "seed": seed, "motor": r["motor"],
              **{k: r[k] for k in METRIC_NAMES}}
@@ -84,7 +99,7 @@ def beyond(cases: list[Case], seeds: int, out: Path, workers: int, scheduler: st
              f"{cases[0].config.sim.seed}, both motors; PI index = mean e² in counts (eq 52) over "
              f"the whole run, per seed the mean of both motors.\n\n" + beyond_table(rows, cases))
     write_text(out / "beyond.md", table)
-    replace_results(out, [*run_files(jobs), out / "beyond.csv", out / "beyond.md"])
+    replace_results(out, result_files(jobs, out))
     print(table, end="")
     print(f"wrote {out}")
     return 0

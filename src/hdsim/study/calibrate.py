@@ -424,6 +424,13 @@ def write_validation(space: Space, study, out: Path, address: str | None,
     return text
 
 
+def result_files(out: Path) -> list[Path]:
+    """The files a calibration writes under ``out`` (its cache/ aside) but its journal,
+    study.log, which it continues: ``check_journal`` and the space the study records
+    (``open_study``) refuse one that is not a calibration's of this space."""
+    return [out / n for n in ("trials.csv", "best.yaml", "validation.csv", "validation.md")]
+
+
 def calibrate(space: Space, trials: int, out: Path, workers: int, scheduler: str | None,
               timeout: float | None, with_prior: bool) -> int:
     """The study in ``out`` continued to ``trials`` finished trials, then its validation

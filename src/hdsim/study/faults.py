@@ -66,15 +66,29 @@ def true_error_counts(folder: Path, motor: int, counts_per_rad: float) -> np.nda
             - table["x_m_counts"].to_numpy()[mine])
 
 
+def plan(config: Config, methods: list[str], cases: list[Case], out: Path) -> tuple[list, list]:
+    """The (method, case index) and the Job of every run."""
+    from hdsim.sim.batch import Job
+
+    keys = [(m, k) for m in methods for k in range(len(cases))]
+    return keys, [Job(overlay(config, {"faults": [asdict(f) for f in cases[k]]}), m,
+                      out / "runs" / folder_name(m) / f"fault{k}") for m, k in keys]
+
+
+def result_files(jobs: list, out: Path) -> list[Path]:
+    """Every file the faults experiment of ``jobs`` writes under ``out``."""
+    from hdsim.sim.batch import run_files
+
+    return [*run_files(jobs), out / "faults.csv", out / "faults.md"]
+
+
 def run(config: Config, methods: list[str], cases: list[Case], out: Path, workers: int,
         scheduler: str | None = None) -> int:
-    from hdsim.sim.batch import Job, run_files, run_jobs
+    from hdsim.sim.batch import run_jobs
     from hdsim.sim.io import replace_results, write_csv, write_text
     from hdsim.sim.metrics import pi_index
 
-    keys = [(m, k) for m in methods for k in range(len(cases))]
-    jobs = [Job(overlay(config, {"faults": [asdict(f) for f in cases[k]]}), m,
-                out / "runs" / folder_name(m) / f"fault{k}") for m, k in keys]
+    keys, jobs = plan(config, methods, cases, out)
     results = run_jobs(jobs, out / "cache", "faults", workers, scheduler)
     bound = 2.0 * config.adaptive.working_range_counts
     rows = []
@@ -100,7 +114,7 @@ def run(config: Config, methods: list[str], cases: list[Case], out: Path, worker
                      f"{'yes' if r['bounded'] else 'no'}{' (diverged)' if r['diverged'] else ''} |")
     table = "\n".join(lines) + "\n"
     write_text(out / "faults.md", f"# hdsim faults\n\n{config.sim.duration:g} s per run.\n\n" + table)
-    replace_results(out, [*run_files(jobs), out / "faults.csv", out / "faults.md"])
+    replace_results(out, result_files(jobs, out))
     print(table, end="")
     print(f"wrote {out}")
     return 0

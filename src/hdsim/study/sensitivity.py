@@ -201,6 +201,12 @@ def markdown(morris_rows: list[dict], sobol_rows: list[dict], chosen: list[str],
     return "\n".join(lines) + "\n"
 
 
+def result_files(out: Path) -> list[Path]:
+    """Every file a sensitivity analysis writes under ``out`` (its cache/ aside)."""
+    return [out / n for n in ("morris.csv", "sobol.csv", "sensitivity.md", "figures/morris.png",
+                              "figures/sobol.png")]
+
+
 def sensitivity(space: Space, out: Path, workers: int, scheduler: str | None, duration: float,
                 seeds: int, trajectories: int, samples: int, top: int) -> int:
     """Morris screening of every constant of ``space`` (``trajectories``), then Sobol indices

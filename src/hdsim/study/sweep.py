@@ -79,9 +79,18 @@ def plan(base: Config, methods, seeds: int, grid, out: Path) -> tuple[list[tuple
     return cases, jobs
 
 
+def result_files(jobs: list, grid: dict, out: Path) -> list[Path]:
+    """Every file a sweep of ``jobs`` over ``grid`` writes under ``out``: its runs', sweep.csv
+    and a figure per plotted metric and key."""
+    from hdsim.sim.batch import run_files
+
+    figures = [out / "figures" / f"{metric}_vs_{key}.png" for metric, key in itertools.product(PLOTTED, grid)]
+    return [*run_files(jobs), out / "sweep.csv", *figures]
+
+
 def sweep(cases, jobs, methods, grid, out: Path, workers: int, scheduler) -> int:
     from hdsim.sim.batch import run_files, run_jobs
-    from hdsim.sim.io import record_results, replace_results, write_csv
+    from hdsim.sim.io import replace_results, write_csv
     from hdsim.sim.metrics import METRIC_NAMES
 
     keys = list(grid)
@@ -93,8 +102,6 @@ def sweep(cases, jobs, methods, grid, out: Path, workers: int, scheduler) -> int
                          **{key: grid[key][i] for key, i in zip(keys, point, strict=True)},
                          **{name: m[name] for name in METRIC_NAMES}})
     write_csv(out / "sweep.csv", rows, ["method", "seed", "motor", *keys, *METRIC_NAMES])
-    record_results(out, [out / "figures" / f"{metric}_vs_{key}.png"       # plot's, before it
-                         for metric, key in itertools.product(PLOTTED, keys)])
     made = plot(rows, methods, keys, grid, out / "figures")
     replace_results(out, [*run_files(jobs), out / "sweep.csv", *made])
     print(f"{len(jobs)} runs, {len(rows)} rows; wrote {out / 'sweep.csv'} and {len(made)} figures")
