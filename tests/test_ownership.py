@@ -299,3 +299,66 @@ def test_the_checkouts_folders_are_those_git_keeps():
                              check=True).stdout.split("\n")
     folders = {name.split("/")[0] for name in tracked if "/" in name}
     assert set(CHECKOUT_FOLDERS) == folders | {".git"}
+
+
+@pytest.fixture
+def read_only(tmp_path):
+    """A folder no process of this user may write in: immutable (chattr +i) for root, whom
+    permissions do not stop, else without write permission."""
+    import shutil
+    import subprocess
+
+    folder = tmp_path / "ro"
+    folder.mkdir()
+    (folder / "kept.txt").write_text("the user's\n")
+    root = os.geteuid() == 0
+    if root and (not shutil.which("chattr")
+                 or subprocess.run(["chattr", "+i", str(folder)], capture_output=True).returncode):
+        pytest.skip("root, and no chattr +i here")
+    if not root:
+        folder.chmod(0o555)
+    yield folder
+    if root:
+        subprocess.run(["chattr", "-i", str(folder)], check=True)
+    else:
+        folder.chmod(0o755)
+
+
+@pytest.mark.parametrize("command", EVERY_COMMAND)
+def test_every_command_refuses_a_read_only_out_in_one_line(tmp_path, capsys, read_only, command):
+    argv, _ = _command(tmp_path, command)
+    for out in (read_only, read_only / "new"):
+        code, err = _main(capsys, *argv, "--out", str(out))
+        _one_line_exit_2(code, err, f"--out: {out} is not writable ({read_only} is read-only)")
+    assert sorted(os.listdir(read_only)) == ["kept.txt"]
+
+
+def test_two_different_commands_racing_on_one_folder_one_runs_the_other_says_why(tmp_path):
+    """An hdsim run and a faults experiment started at once into one folder: one takes it,
+    the other stops in one line (the folder in use, or holding the first's results), and
+    the folder holds the winner's files alone."""
+    import subprocess
+    import sys
+
+    from hdsim import REPO_ROOT
+
+    out = tmp_path / "shared"
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(Path(__file__).parents[1] / "src"),
+                                                         str(REPO_ROOT or "")])}
+    argv = {"run": ["-m", "hdsim", "run", "--controller", "pi", "--duration", "0.2", "--rerun", "off"],
+            "faults": ["-m", "experiments.faults", "--methods", "pi", "--duration", "0.2",
+                       "--workers", "1"]}
+    procs = {name: subprocess.Popen([sys.executable, *a, "--out", str(out)], cwd=tmp_path, env=env,
+                                    stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+             for name, a in argv.items()}
+    done = {name: (p.wait(timeout=600), p.communicate()[1]) for name, p in procs.items()}
+    winners = [name for name, (code, _) in done.items() if code == 0]
+    assert len(winners) == 1, done
+    loser = "faults" if winners == ["run"] else "run"
+    code, err = done[loser]
+    _one_line_exit_2(code, err)
+    assert "is in use by" in err or "'s results, which" in err, err
+    kind = {"run": "an hdsim run", "faults": "a faults experiment"}[winners[0]]
+    assert json.loads((out / RESULTS_RECORD).read_text())["kind"] == kind
+    mine, theirs = ("summary.json", "faults.csv") if winners == ["run"] else ("faults.csv", "summary.json")
+    assert (out / mine).is_file() and not (out / theirs).exists()

@@ -176,8 +176,6 @@ def check_writable(out: Path, *inside: str) -> None:
     write: checked before anything is simulated, by making (and removing) a folder where
     the first missing part would go, so that a later error leaves nothing."""
     check_place(out)
-    for folder in inside:
-        check_writable(out / folder)
     here = Path(os.path.abspath(out))
     while True:
         try:
@@ -195,6 +193,8 @@ def check_writable(out: Path, *inside: str) -> None:
         os.rmdir(tempfile.mkdtemp(prefix=".hdsim-check-", dir=here))
     except OSError as exc:                         # /proc, a full disk, …
         raise UsageError(f"--out: {out} cannot be made ({exc.strerror} in {here})") from None
+    for folder in inside:                          # after out itself: the error names what was typed
+        check_writable(out / folder)
 
 
 def check_kept(given: Path | None, written: Path, text: str) -> None:

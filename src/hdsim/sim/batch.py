@@ -305,6 +305,7 @@ def compile_kernels(jobs: list[Job], idle: Callable[[], None] = lambda: None) ->
 
 def _distributed(jobs, entries, todo, results, bar, workers, scheduler, done) -> None:
     from distributed import as_completed
+    from distributed.scheduler import KilledWorker
 
     # the workers start (and import hdsim) once the compile here leaves a core free: at once
     # when the kernels are cached, else while the last kernel compiles on one core
@@ -326,11 +327,9 @@ def _distributed(jobs, entries, todo, results, bar, workers, scheduler, done) ->
             if scheduler or signals.signalled():   # process ended as it started (SIGTERM, OOM)
                 raise
             signals.kill_children()                # the workers that did start
-            finished = sum(r is not None for r in results)
             raise SchedulerLost(f"the local Dask cluster did not start ({str(exc).rstrip('.')}: a "
-                                f"worker process ended): {finished} of {len(jobs)} runs done "
-                                f"(kept in the cache), {len(jobs) - finished} did not; run the "
-                                "command again to compute them") from None
+                                f"worker process ended): {_kept(results)}; run the command "
+                                "again to compute them") from None
     except BaseException:              # Ctrl-C or a failed compile: close it once it is up
         if starting and not signals.signalled():
             starting[0].add_done_callback(_close_started)
@@ -345,13 +344,18 @@ def _distributed(jobs, entries, todo, results, bar, workers, scheduler, done) ->
                 except CancelledError as exc:               # the scheduler went away
                     if signals.signalled():
                         raise KeyboardInterrupt from None
-                    finished = sum(r is not None for r in results)
                     reason = getattr(exc, "reason", None) or type(exc).__name__
                     raise SchedulerLost(
                         f"the Dask scheduler {scheduler or 'of this process'} went away "
-                        f"({reason}): {finished} of {len(jobs)} runs "
-                        f"finished (kept in the cache), {len(jobs) - finished} did not; run the "
-                        "command again to compute them") from None
+                        f"({reason}): {_kept(results)}; run the command again to compute "
+                        "them") from None
+                except KilledWorker:                        # the run ends its process
+                    if signals.signalled():
+                        raise KeyboardInterrupt from None
+                    raise SchedulerLost(
+                        f"{jobs[i].name} ended every worker process that ran it (the run crashes "
+                        f"the interpreter or runs out of memory): "
+                        f"{_kept(results)}") from None
                 bar.update()
                 done(i, results[i])
         finally:
@@ -366,6 +370,13 @@ def _distributed(jobs, entries, todo, results, bar, workers, scheduler, done) ->
                     remove_stale_temporaries(folder)
                     if folder.is_dir() and not any(folder.iterdir()):
                         folder.rmdir()
+
+
+def _kept(results: list) -> str:
+    """How many of a batch's runs finished (cached) and how many did not."""
+    finished = sum(r is not None for r in results)
+    return (f"{finished} of {len(results)} runs finished (kept in the cache), "
+            f"{len(results) - finished} did not")
 
 
 class SchedulerLost(ConfigError):
@@ -433,8 +444,10 @@ def _start_cluster(scheduler: str | None, workers: int):
         n_workers=workers, threads_per_worker=1, processes=True,
         dashboard_address="127.0.0.1:0", scheduler_kwargs={"dashboard": False},
         silence_logs=logging.ERROR)
-    for name in ("distributed.client", "distributed.utils"):   # a lost scheduler's reconnect
-        logging.getLogger(name).setLevel(logging.CRITICAL)       # tracebacks: run_jobs says it
+    # a lost scheduler's reconnect tracebacks, a killed worker's task "marked as failed":
+    # run_jobs says what happened in one line
+    for name in ("distributed.client", "distributed.utils", "distributed.scheduler"):
+        logging.getLogger(name).setLevel(logging.CRITICAL)
     try:
         client = Client(scheduler or cluster, timeout=SCHEDULER_TIMEOUT_S)
         client.run(prepare_worker, __name__)

@@ -128,11 +128,13 @@ RESULTS_RECORD = ".hdsim-results.json"   # in an output folder: whose results, a
 LOCK = ".lock"                           # in an output folder: cli.out_lock's
 
 
-def results_record(out: Path, before_kinds: bool = False) -> tuple[str | None, list[str]]:
+def results_record(out: Path, before_kinds: bool = False,
+                   written: bool = True) -> tuple[str | None, list[str]]:
     """(the command whose results ``out`` holds, the files of them it recorded): relative
-    paths to regular files inside ``out`` (anything else in a damaged or crafted record is
-    passed over); (None, []) without a record, or with one of an hdsim before kinds (a
-    list of files) unless ``before_kinds``: then (None, its files)."""
+    paths inside ``out``, to regular files (but not ``written``: also the files recorded
+    before they are written; anything else in a damaged or crafted record is passed over);
+    (None, []) without a record, or with one of an hdsim before kinds (a list of files)
+    unless ``before_kinds``: then (None, its files)."""
     try:
         record = json.loads((out / RESULTS_RECORD).read_text())
     except (OSError, ValueError):
@@ -147,7 +149,8 @@ def results_record(out: Path, before_kinds: bool = False) -> tuple[str | None, l
     def ours(name) -> bool:
         return (isinstance(name, str) and not Path(name).is_absolute()
                 and ".." not in Path(name).parts and name not in (RESULTS_RECORD, LOCK)
-                and os.path.realpath(out / name).startswith(inside) and (out / name).is_file())
+                and os.path.realpath(out / name).startswith(inside)
+                and (not written or (out / name).is_file()))
 
     return record["kind"], [n for n in record["files"] if ours(n)]
 
@@ -171,8 +174,9 @@ def claim_results(out: Path, kind: str) -> None:
 
 def record_results(out: Path, files: Iterable[Path]) -> None:
     """Add ``files`` (under ``out``, about to be written or just written) to its record, so
-    that a command stopped before its end leaves none of them unrecorded."""
-    kind, names = results_record(out)
+    that a command stopped before its end leaves none of them unrecorded; the files recorded
+    before stay recorded, written or not yet."""
+    kind, names = results_record(out, written=False)
     if kind is not None:
         _write_record(out, kind, [*names, *_relative(out, files)])
 
