@@ -242,3 +242,23 @@ def test_a_second_ctrl_c_during_the_shutdown_of_the_first_ends_in_one_line(tmp_p
     said = [ln for ln in (stdout + stderr).splitlines() if ln.startswith("interrupted")]
     assert proc.returncode == 130 and elapsed < STOP_S, (elapsed, stderr)
     assert "Traceback" not in stderr and len(said) == 1, stdout + stderr
+
+
+def test_a_second_signal_to_a_run_that_swallowed_the_first_says_so_and_stops_at_once(tmp_path):
+    """A controller that swallows the first Ctrl-C: a second one ends the process at once,
+    and the one line says it was the second signal (it said "still busy 1.5 s after the
+    signal" 0.3 s after it)."""
+    marker = tmp_path / "stuck"
+    path = tmp_path / "stuck.py"
+    path.write_text(STUCK.format(how="deaf", marker=str(marker), loop=LOOPS["deaf"]))
+    proc = _start(["-m", "hdsim", "run", "--controller", f"{path}:Stuck", "--duration", "5",
+                   "--rerun", "off", "--out", str(tmp_path / "o")])
+    _wait_for(marker.exists, proc)
+    t0 = time.monotonic()
+    proc.send_signal(signal.SIGINT)
+    time.sleep(0.3)
+    elapsed, stdout, stderr = _stop(proc, signal.SIGINT)
+    said = [ln for ln in (stdout + stderr).splitlines() if ln.startswith("interrupted")]
+    assert proc.returncode == 130 and time.monotonic() - t0 < GRACE_S, (elapsed, stderr)
+    assert said == ["interrupted: a second signal, stopped at once (the files written so far are "
+                    "whole; the work under way is lost)"], stdout + stderr

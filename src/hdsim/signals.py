@@ -104,16 +104,17 @@ class _Watchdog:
         while not self._stop_in(os.read(self.read_fd, 512)):
             pass
         deadline = time.monotonic() + GRACE_S
+        why = f"still busy {GRACE_S:g} s after the signal"
         while time.monotonic() < deadline or _state["keeping"]:
             if _state["keeping"]:
                 deadline = time.monotonic() + GRACE_S
             ready, _, _ = select.select([self.read_fd], [], [], 0.05)
             if ready and self._stop_in(os.read(self.read_fd, 512)):
-                break                                   # a second signal: at once
+                why = "a second signal"                 # at once
+                break
         if not _state["said"]:
-            print(f"interrupted: still busy {GRACE_S:g} s after the signal, stopped at once (the "
-                  "files written so far are whole; the work under way is lost)",
-                  file=sys.stderr, flush=True)
+            print(f"interrupted: {why}, stopped at once (the files written so far are whole; "
+                  "the work under way is lost)", file=sys.stderr, flush=True)
         kill_children()
         os._exit(EXIT_INTERRUPTED)
 
