@@ -1,4 +1,5 @@
 import os
+import signal
 from datetime import timedelta
 
 import numpy as np
@@ -54,3 +55,16 @@ def default_compare(tmp_path_factory):
                            "--rerun", "save", "--out", str(out)],
                           capture_output=True, text=True, cwd=REPO_ROOT, timeout=900)
     return proc, out
+
+
+@pytest.fixture
+def bounded():
+    """The test fails after 120 s rather than wait for ever (on a FIFO's writer, say)."""
+    def timed_out(signum, frame):
+        raise TimeoutError("blocked for 120 s")
+
+    previous = signal.signal(signal.SIGALRM, timed_out)
+    signal.alarm(120)
+    yield
+    signal.alarm(0)
+    signal.signal(signal.SIGALRM, previous)

@@ -362,3 +362,18 @@ def test_two_different_commands_racing_on_one_folder_one_runs_the_other_says_why
     assert json.loads((out / RESULTS_RECORD).read_text())["kind"] == kind
     mine, theirs = ("summary.json", "faults.csv") if winners == ["run"] else ("faults.csv", "summary.json")
     assert (out / mine).is_file() and not (out / theirs).exists()
+
+
+def test_a_record_that_is_a_fifo_is_refused_not_waited_on(tmp_path, capsys, bounded):
+    """A FIFO named .hdsim-results.json: every command blocked on it for ever, waiting for a
+    writer (as one in a folder above ``--out`` did)."""
+    out = tmp_path / "o"
+    out.mkdir()
+    os.mkfifo(out / RESULTS_RECORD)
+    (tmp_path / "above").mkdir()
+    os.mkfifo(tmp_path / "above" / RESULTS_RECORD)
+    code, err = _main(capsys, "hdsim.__main__", "run", *RUN, "--out", str(out))
+    _one_line_exit_2(code, err, f"{out / RESULTS_RECORD}: is a FIFO, not a regular file")
+    assert sorted(os.listdir(out)) == [RESULTS_RECORD]
+    code, err = _main(capsys, "hdsim.__main__", "run", *RUN, "--out", str(tmp_path / "above" / "r"))
+    assert code == 0, err

@@ -2,30 +2,37 @@
 a cancelled batch reports, and the order results are heard in (reliability, issue 14)."""
 
 import json
+import os
 
 import numpy as np
 import pytest
 from reliability_helpers import _jobs
 
 from hdsim.sim import batch
+from hdsim.sim.batch import MANIFEST
 
 # -- the run cache ---------------------------------------------------------------------------
 
 
 @pytest.mark.parametrize("damage", ["truncate run.npz", "truncate metrics.json",
                                     "edit metrics.json", "truncate timeseries.parquet",
-                                    "remove events.parquet"])
-def test_a_damaged_cache_entry_is_reported_discarded_and_recomputed(tmp_path, capsys, damage):
+                                    "remove events.parquet", "fifo manifest.json",
+                                    "fifo metrics.json", "fifo run.npz", "fifo summary.json"])
+def test_a_damaged_cache_entry_is_reported_discarded_and_recomputed(tmp_path, capsys, damage,
+                                                                    bounded):
     jobs = _jobs(tmp_path)
     cache = tmp_path / "cache"
     first = batch.run_jobs(jobs, cache, "t")[0]
     entry = cache / batch.job_key(jobs[0])
     action, name = damage.split()
-    path = (entry if name in ("run.npz", "metrics.json") else jobs[0].folder) / name
+    path = (entry if name in ("run.npz", "metrics.json", MANIFEST) else jobs[0].folder) / name
     if action == "truncate":
         path.write_bytes(path.read_bytes()[: path.stat().st_size // 2])
     elif action == "edit":
         path.write_text(path.read_text().replace('"pi_index": ', '"pi_index": -12345 + 0 * '))
+    elif action == "fifo":            # put there by someone: read, it blocked the batch for ever
+        path.unlink()
+        os.mkfifo(path)
     else:
         path.unlink()
     capsys.readouterr()

@@ -225,6 +225,7 @@ def out_lock(out: Path, what: str, files: Iterable[Path]):
     from hdsim.sim.io import (
         LOCK,
         RESULTS_RECORD,
+        check_record,
         claim_results,
         make_folders,
         record_results,
@@ -250,6 +251,7 @@ def out_lock(out: Path, what: str, files: Iterable[Path]):
                 raise UsageError(f"--out: {out} is in use by {holder}; wait for it or choose "
                                  "another --out") from None
             try:
+                check_record(out)
                 _check_kind(out, what)
                 refuse_unrecorded(out, files)
                 f.seek(0)

@@ -7,6 +7,7 @@ from __future__ import annotations
 import os
 import stat
 from pathlib import Path
+from typing import BinaryIO
 
 from hdsim.params import ConfigError
 
@@ -14,12 +15,12 @@ _KINDS = ((stat.S_ISDIR, "a folder"), (stat.S_ISFIFO, "a FIFO"), (stat.S_ISCHR, 
           (stat.S_ISBLK, "a block device"), (stat.S_ISSOCK, "a socket"))
 
 
-def read_text(path: str | Path, what: str, limit_bytes: int) -> str:
-    """The text of the regular file ``path``, at most ``limit_bytes``, UTF-8; else a
-    ConfigError beginning with ``what``. Opened without blocking, so that a FIFO is refused
-    instead of waited on for a writer."""
+def open_regular(path: str | Path, what: str) -> BinaryIO:
+    """The regular file ``path`` opened to read bytes; else a ConfigError beginning with
+    ``what``. Opened without blocking, so that a FIFO is refused instead of waited on for a
+    writer."""
     try:
-        fd = os.open(path, os.O_RDONLY | os.O_NONBLOCK)
+        fd = os.open(path, os.O_RDONLY | os.O_NONBLOCK | os.O_CLOEXEC)
     except OSError as exc:
         raise ConfigError(f"{what}: cannot be read ({exc.strerror})") from None
     mode = os.fstat(fd).st_mode
@@ -27,7 +28,13 @@ def read_text(path: str | Path, what: str, limit_bytes: int) -> str:
         os.close(fd)
         kind = next((name for test, name in _KINDS if test(mode)), "not a file")
         raise ConfigError(f"{what}: is {kind}, not a regular file")
-    with os.fdopen(fd, "rb") as f:
+    return os.fdopen(fd, "rb")
+
+
+def read_text(path: str | Path, what: str, limit_bytes: int) -> str:
+    """The text of the regular file ``path`` (``open_regular``), at most ``limit_bytes``,
+    UTF-8; else a ConfigError beginning with ``what``."""
+    with open_regular(path, what) as f:
         try:
             raw = f.read(limit_bytes + 1)
         except OSError as exc:

@@ -22,6 +22,7 @@ from __future__ import annotations
 import hashlib
 import json
 import logging
+import os
 import shutil
 import sys
 import threading
@@ -38,6 +39,7 @@ from hdsim import PACKAGE, code_fingerprint, signals
 from hdsim.config import Config
 from hdsim.controllers.python_api import file_spec_path, is_python_controller, source_fingerprint
 from hdsim.friction.profiles import has_members
+from hdsim.inputs import open_regular, read_text
 from hdsim.kernel_cache import prepare_worker
 from hdsim.params import ConfigError, short
 from hdsim.sim.compile import compile_loop
@@ -135,6 +137,7 @@ SKIPPED_LISTED = 10            # runs named when a batch is interrupted; the res
 # (ValueError, UnicodeDecodeError among them), a broken run.npz (zipfile, numpy); anything
 # else is a bug of the reader and is raised, not taken for damage
 DAMAGED = (OSError, ValueError, EOFError, zipfile.BadZipFile)
+MAX_ENTRY_TEXT_BYTES = 2**20          # an entry's manifest.json or metrics.json: a few kB
 RUN_FILES = ("timeseries.parquet", "events.parquet", "summary.json")
 
 
@@ -144,12 +147,12 @@ def run_files(jobs: list[Job]) -> list[Path]:
 
 
 def _digest(path: Path) -> list:
-    """[size in bytes, sha256] of a file."""
+    """[size in bytes, sha256] of a regular file (a FIFO put there: a ConfigError, not a wait)."""
     h = hashlib.sha256()
-    with path.open("rb") as f:
+    with open_regular(path, path.name) as f:
         for block in iter(lambda: f.read(1 << 20), b""):
             h.update(block)
-    return [path.stat().st_size, h.hexdigest()]
+        return [os.fstat(f.fileno()).st_size, h.hexdigest()]
 
 
 def _load(job: Job, entry: Path) -> Result | None:
@@ -158,7 +161,7 @@ def _load(job: Job, entry: Path) -> Result | None:
     if not manifest.exists():
         return None
     try:
-        recorded = json.loads(manifest.read_text())
+        recorded = json.loads(read_text(manifest, MANIFEST, MAX_ENTRY_TEXT_BYTES))
         if not (isinstance(recorded, dict) and set(recorded) == {"entry", "run"}
                 and isinstance(recorded["entry"], dict) and isinstance(recorded["run"], dict)
                 and "metrics.json" in recorded["entry"]
@@ -174,7 +177,8 @@ def _load(job: Job, entry: Path) -> Result | None:
         for path, digest in files.items():
             if not path.exists() or _digest(path) != digest:
                 raise ValueError(f"{path.name} {'missing' if not path.exists() else 'changed'}")
-        metrics, failure = _metrics(job, json.loads((entry / "metrics.json").read_text()))
+        metrics, failure = _metrics(job, json.loads(read_text(entry / "metrics.json", "metrics.json",
+                                                              MAX_ENTRY_TEXT_BYTES)))
         timeseries = job.folder / "timeseries.parquet" if recorded["run"] else None   # its samples
         run = read_run_data(entry / "run.npz", job.config, job.controller, timeseries) if job.keep else None
     except DAMAGED as exc:

@@ -22,6 +22,7 @@ import pyarrow.parquet as pq
 import yaml
 
 from hdsim.config import Config
+from hdsim.inputs import read_text
 from hdsim.loop_layout import SERIES
 from hdsim.network.network import EVENT_FIELDS, REASONS
 from hdsim.params import ConfigError, short
@@ -126,6 +127,23 @@ def write_csv(path: Path, rows: Iterable[dict], columns: Sequence[str]) -> None:
 
 RESULTS_RECORD = ".hdsim-results.json"   # in an output folder: whose results, and their files
 LOCK = ".lock"                           # in an output folder: cli.out_lock's
+MAX_RECORD_BYTES = 64 * 2**20            # a record of about a million files
+
+
+def _record_text(out: Path) -> str:
+    """The text of ``out``'s record, read without blocking (a FIFO there is refused, not
+    waited on); a ConfigError (a ValueError) or an OSError if it cannot be."""
+    return read_text(out / RESULTS_RECORD, f"--out: {out / RESULTS_RECORD}", MAX_RECORD_BYTES)
+
+
+def check_record(out: Path) -> None:
+    """``out``'s record, if there is one, is a regular file hdsim can read: a FIFO, a device
+    or a folder of that name is refused in one line (never waited on, nor replaced)."""
+    if os.path.lexists(out / RESULTS_RECORD) and os.path.exists(out / RESULTS_RECORD):
+        try:
+            _record_text(out)
+        except ConfigError as exc:
+            raise ConfigError(f"{exc}; remove it or choose another --out") from None
 
 
 def results_record(out: Path, before_kinds: bool = False,
@@ -136,8 +154,8 @@ def results_record(out: Path, before_kinds: bool = False,
     (None, []) without a record, or with one of an hdsim before kinds (a list of files)
     unless ``before_kinds``: then (None, its files)."""
     try:
-        record = json.loads((out / RESULTS_RECORD).read_text())
-    except (OSError, ValueError):
+        record = json.loads(_record_text(out))
+    except (OSError, ValueError):              # no record, a damaged one, a FIFO: none
         return None, []
     if before_kinds and isinstance(record, list):
         record = {"kind": None, "files": record}
