@@ -2,7 +2,9 @@
 
 import csv
 import json
+import os
 import shutil
+import signal
 import subprocess
 import sys
 from pathlib import Path
@@ -113,6 +115,63 @@ def test_missing_viewer_neither_hangs_nor_loses_the_file(tmp_path):
     assert proc.returncode == 0, proc.stderr
     assert "no viewer" in proc.stdout
     assert (out / "run.rrd").stat().st_size > 0
+
+
+def test_a_viewer_address_that_accepts_and_never_answers_neither_hangs_nor_loses_the_file(tmp_path):
+    """A socket that accepts and never speaks at --rerun connect=URL: the recording's flush
+    waited for it for ever ("Flushing the gRPC stream has taken over 10.0s seconds; will keep
+    waiting"). Now refused as a viewer in one line, the recording to its file."""
+    import socket
+    import threading
+
+    server = socket.create_server(("127.0.0.1", 0))
+    accepted = []                                   # held open, never answered
+
+    def serve() -> None:
+        try:
+            while True:
+                accepted.append(server.accept())
+        except OSError:                             # closed at the end
+            pass
+
+    threading.Thread(target=serve, daemon=True).start()
+    url = f"rerun+http://127.0.0.1:{server.getsockname()[1]}/proxy"
+    out = tmp_path / "run"
+    try:
+        proc = subprocess.run([sys.executable, "-m", "hdsim", "run", "--controller", "pi",
+                               "--duration", "0.3", "--out", str(out), "--rerun", f"connect={url}"],
+                              capture_output=True, text=True, cwd=REPO_ROOT, timeout=120)
+    finally:
+        server.close()
+    assert proc.returncode == 0, proc.stderr
+    assert f"rerun: {url} accepts connections but gives no gRPC answer" in proc.stdout
+    assert (out / "run.rrd").stat().st_size > 0
+
+
+def test_a_rerun_server_answers_as_a_viewer(tmp_path):
+    """The check above passes a real Rerun gRPC server (``rerun --serve-grpc``)."""
+    import socket
+    import time
+
+    from hdsim.viz.viewer_process import answers_grpc, listening
+
+    binary = _rerun_binary()
+    if binary is None:
+        pytest.skip("no rerun binary")
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        port = s.getsockname()[1]
+    url = f"rerun+http://127.0.0.1:{port}/proxy"
+    server = subprocess.Popen([binary, "--serve-grpc", "--port", str(port)], start_new_session=True,
+                              stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    try:
+        assert listening(url, 30.0)
+        assert answers_grpc(url, 5.0)
+    finally:                                   # the wrapper and the binary it starts
+        os.killpg(server.pid, signal.SIGKILL)
+        server.wait(timeout=30)
+    time.sleep(0.1)
+    assert not answers_grpc(url, 1.0)          # gone: no answer
 
 
 def test_a_diverged_run_stops_says_why_and_keeps_its_series(tmp_path):

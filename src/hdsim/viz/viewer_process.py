@@ -17,6 +17,10 @@ from hdsim.viz.viewer import has_display
 DEFAULT_URL = "rerun+http://127.0.0.1:9876/proxy"
 VIEWER_WAIT_S = 1.0  # a missing viewer may cost at most this long
 SPAWN_WAIT_S = 20.0  # a viewer just spawned may take this long to listen (software rendering)
+ANSWER_WAIT_S = 2.0  # a listening viewer's gRPC server answers HTTP/2's preface within this
+# HTTP/2's client connection preface and an empty SETTINGS frame (RFC 9113, 3.4 and 6.5)
+_PREFACE = b"PRI * HTTP/2.0\r\n\r\nSM\r\n\r\n" + bytes([0, 0, 0, 4, 0, 0, 0, 0, 0])
+_SETTINGS = 4        # the type of the frame a server sends first
 
 
 def viewer_sink(rec: rr.RecordingStream, mode: str, url: str | None) -> rr.GrpcSink | None:
@@ -38,8 +42,11 @@ def viewer_sink(rec: rr.RecordingStream, mode: str, url: str | None) -> rr.GrpcS
     target = url or DEFAULT_URL
     ended = reaper(viewer)
     if listening(target, SPAWN_WAIT_S if mode == "spawn" else VIEWER_WAIT_S, ended):
-        return rr.GrpcSink(target)
-    if ended() is not None:
+        if answers_grpc(target, ANSWER_WAIT_S):
+            return rr.GrpcSink(target)
+        print(f"rerun: {target} accepts connections but gives no gRPC answer within "
+              f"{ANSWER_WAIT_S:g} s (not a Rerun viewer); recording to file only")
+    elif ended() is not None:
         print(f"rerun: the viewer exited at once (exit code {ended()}); recording to file only")
     else:
         print(f"rerun: no viewer at {target}; recording to file only")
@@ -61,6 +68,28 @@ def listening(url: str, wait_s: float, ended=lambda: None) -> bool:
                 return False
             time.sleep(0.05)
     return False
+
+
+def answers_grpc(url: str, wait_s: float) -> bool:
+    """Whether the server at the URL's host and port answers HTTP/2's preface with its
+    SETTINGS frame within ``wait_s``, as a Rerun viewer's gRPC server does at once: one that
+    accepts and never answers would hold the recording's flush, and the process, for ever."""
+    parsed = urlparse(url.replace("rerun+", "", 1))
+    try:
+        with socket.create_connection((parsed.hostname or "127.0.0.1", parsed.port or 9876),
+                                      timeout=wait_s) as conn:
+            conn.sendall(_PREFACE)
+            header = b""
+            deadline = time.monotonic() + wait_s
+            while len(header) < 9 and (left := deadline - time.monotonic()) > 0:
+                conn.settimeout(left)
+                chunk = conn.recv(9 - len(header))
+                if not chunk:
+                    return False
+                header += chunk
+            return len(header) == 9 and header[3] == _SETTINGS
+    except OSError:                           # refused, reset, timed out
+        return False
 
 
 def children() -> set[int]:
