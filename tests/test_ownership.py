@@ -377,3 +377,18 @@ def test_a_record_that_is_a_fifo_is_refused_not_waited_on(tmp_path, capsys, boun
     assert sorted(os.listdir(out)) == [RESULTS_RECORD]
     code, err = _main(capsys, "hdsim.__main__", "run", *RUN, "--out", str(tmp_path / "above" / "r"))
     assert code == 0, err
+
+
+@pytest.mark.parametrize("command", EVERY_COMMAND)
+def test_every_command_stops_at_a_folder_another_holds(tmp_path, capsys, command):
+    """The lock, for every command (sensitivity took none; identify, trace-structure none)."""
+    argv, _ = _command(tmp_path, command)
+    held = tmp_path / "held"
+    held.mkdir()
+    with (held / ".lock").open("a+") as f:
+        fcntl.flock(f, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        f.write("a compare (pid 1)\n")
+        f.flush()
+        code, err = _main(capsys, *argv, "--out", str(held))
+    _one_line_exit_2(code, err, f"--out: {held} is in use by a compare (pid 1)")
+    assert sorted(os.listdir(held)) == [".lock"]
