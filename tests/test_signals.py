@@ -262,3 +262,37 @@ def test_a_second_signal_to_a_run_that_swallowed_the_first_says_so_and_stops_at_
     assert proc.returncode == 130 and time.monotonic() - t0 < GRACE_S, (elapsed, stderr)
     assert said == ["interrupted: a second signal, stopped at once (the files written so far are "
                     "whole; the work under way is lost)"], stdout + stderr
+
+
+LEAVES_A_THREAD = """
+import threading, time
+import numpy as np
+
+class T:
+    '''Starts a thread that outlives the run (not a daemon): Python's exit waits for it.'''
+    def __init__(self, config):
+        threading.Thread(target=time.sleep, args=(3600,), name="the controller's").start()
+
+    def reset(self, rng):
+        pass
+
+    def step(self, t, x_counts, v, reference):
+        return np.zeros(2)
+"""
+
+
+def test_a_controller_that_leaves_a_thread_running_does_not_keep_the_process(tmp_path):
+    """The run was written, then the process waited for the thread for ever (and a signal
+    there was a traceback from threading's shutdown)."""
+    path = tmp_path / "threaded.py"
+    path.write_text(LEAVES_A_THREAD)
+    out = tmp_path / "o"
+    proc = _start(["-m", "hdsim", "run", "--controller", f"{path}:T", "--duration", "0.1",
+                   "--rerun", "off", "--out", str(out)])
+    try:
+        stdout, stderr = proc.communicate(timeout=300)
+    finally:
+        proc.kill()
+    assert proc.returncode == 0, stderr
+    assert (out / "summary.json").is_file() and f"wrote {out}" in stdout
+    assert "note: 1 thread(s) still running 2 s after the command ended (the controller's" in stderr

@@ -155,14 +155,31 @@ def said() -> None:
     _state["said"] = True
 
 
+THREADS_WAIT_S = 2.0   # what a finished command waits for threads still running at its end
+
+
 def end_process(code: int) -> int:
     """``code``, or, if a signal stopped the command (code EXIT_INTERRUPTED), the end of the
     process: atexit's handlers (what libraries hold open is flushed), stdout and stderr
     flushed, then ``os._exit``. The interpreter's own teardown is skipped: its garbage
     collection of every module took 2.4-3.7 s of a compare's stop on a loaded machine, and
-    the watchdog, a thread, no longer runs once it has begun, so nothing bounded it."""
+    the watchdog, a thread, no longer runs once it has begun, so nothing bounded it. So is
+    it where threads other than daemons are still running THREADS_WAIT_S after the command
+    (a Python controller's, which Python's exit would wait for for ever): said in one line.
+    A signal while they are waited for ends the process at once."""
     if code != EXIT_INTERRUPTED or not signalled():
-        return code
+        try:
+            left = _threads_left(THREADS_WAIT_S)
+        except KeyboardInterrupt:
+            left, code = [], EXIT_INTERRUPTED
+            print("interrupted: while waiting for the threads still running", file=sys.stderr)
+        if not left and code != EXIT_INTERRUPTED:
+            return code
+        if left:
+            names = ", ".join(sorted({t.name for t in left}))
+            print(f"note: {len(left)} thread(s) still running {THREADS_WAIT_S:g} s after the "
+                  f"command ended ({names}; a Python controller's?) were not waited for",
+                  file=sys.stderr)
     atexit._run_exitfuncs()
     for stream in (sys.stdout, sys.stderr):
         try:
@@ -170,6 +187,16 @@ def end_process(code: int) -> int:
         except (OSError, ValueError):         # a closed pipe: nothing more to say there
             pass
     os._exit(code)
+
+
+def _threads_left(wait_s: float) -> list[threading.Thread]:
+    """The threads but daemons and this one still running after ``wait_s`` s of joining."""
+    deadline = time.monotonic() + wait_s
+    for thread in threading.enumerate():
+        if thread is not threading.current_thread() and not thread.daemon:
+            thread.join(max(0.0, deadline - time.monotonic()))
+    return [t for t in threading.enumerate()
+            if t is not threading.current_thread() and not t.daemon and t.is_alive()]
 
 
 @contextmanager
