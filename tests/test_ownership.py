@@ -246,7 +246,8 @@ def _places(tmp_path, results):
               "site-packages": (Path(sysconfig.get_paths()["purelib"]) / "new_out", "installed packages"),
               "kernel cache": (kernels / "new_out", "compiled kernels' cache"),
               "run cache": (results / "cache", "run cache"),
-              "run cache entry": (results / "cache" / "new_out", "run cache")}
+              "run cache entry": (results / "cache" / "new_out", "run cache"),
+              "beside the results' figures": (results / "figures" / "new_out", f"inside {results}")}
     if REPO_ROOT is not None:
         places |= {"checkout": (REPO_ROOT, "top of hdsim's checkout"),
                    "source": (REPO_ROOT / "src" / "new_out", "checkout's source"),
@@ -256,7 +257,8 @@ def _places(tmp_path, results):
 
 
 PLACES = ["root", "root by ..", "package", "package through a symlink", "site-packages",
-          "kernel cache", "run cache", "run cache entry", "checkout", "source", "docs", "experiments"]
+          "kernel cache", "run cache", "run cache entry", "beside the results' figures", "checkout",
+          "source", "docs", "experiments"]
 
 
 @pytest.mark.parametrize("place", PLACES)
@@ -265,7 +267,9 @@ def test_an_out_in_hdsims_own_folders_is_refused_and_nothing_made(tmp_path, caps
     were accepted (a run wrote its parquet files into src/hdsim/)."""
     results = tmp_path / "c"                         # a compare's folder, as far as the check goes
     (results / "cache").mkdir(parents=True)
-    (results / RESULTS_RECORD).write_text(json.dumps({"kind": "a compare", "files": []}))
+    (results / "figures").mkdir()
+    (results / "figures" / "e.png").write_bytes(b"")
+    (results / RESULTS_RECORD).write_text(json.dumps({"kind": "a compare", "files": ["figures/e.png"]}))
     places = _places(tmp_path, results)
     if place not in places:
         pytest.skip("hdsim runs from an installed package: no checkout")

@@ -311,18 +311,19 @@ def _check_kind(out: Path, what: str) -> None:
 
 
 def _check_not_inside_results(out: Path) -> None:
-    """No folder above ``out`` records results of its own under ``out``, nor is ``out`` in
-    the run cache (``cache/``) of a folder that holds results."""
+    """``out`` lies in no folder of the results of a folder above it: none of their files
+    is under the folder of that results folder's that ``out`` is in (its ``runs/``,
+    ``figures/``), nor is it the run cache (``cache/``)."""
     from hdsim.sim.io import results_record
 
     here = Path(os.path.abspath(out))
     for folder in here.parents:
         kind, names = results_record(folder)
-        under = here.relative_to(folder).as_posix() + "/"
-        if kind is not None and under.split("/")[0] == "cache":
+        top = here.relative_to(folder).parts[0] + "/"
+        if kind is not None and top == "cache/":
             raise UsageError(f"--out: {out} is in the run cache of {folder}, which holds {kind}'s "
                              "results; choose another --out")
-        if any(n.startswith(under) for n in names):
+        if any(n.startswith(top) for n in names):
             raise UsageError(f"--out: {out} is inside {folder}, which holds {kind}'s results; "
                              "choose another --out")
 
