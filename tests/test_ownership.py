@@ -6,6 +6,7 @@ import errno
 import fcntl
 import json
 import os
+from contextlib import contextmanager
 from pathlib import Path
 
 import pytest
@@ -132,13 +133,21 @@ def test_a_study_journal_that_is_a_symlink_is_refused(tmp_path):
         check_journal(tmp_path / "study.log")
 
 
-def test_a_command_refused_by_the_lock_leaves_no_folder_it_made(tmp_path, capsys):
-    held = tmp_path / "two"
-    held.mkdir()
-    with (held / ".lock").open("a+") as f:
+@contextmanager
+def _held(folder):
+    """``folder``'s lock held, as a running compare holds it (flock: per open file, so this
+    process may take it too)."""
+    folder.mkdir()
+    with (folder / ".lock").open("a+") as f:
         fcntl.flock(f, fcntl.LOCK_EX | fcntl.LOCK_NB)
         f.write("a compare (pid 1)\n")
         f.flush()
+        yield
+
+
+def test_a_command_refused_by_the_lock_leaves_no_folder_it_made(tmp_path, capsys):
+    held = tmp_path / "two"
+    with _held(held):
         code, err = _main(capsys, "hdsim.__main__", "run", *RUN,
                           "--out", str(tmp_path / "x" / ".." / "two"))
         _one_line_exit_2(code, err, "in use by a compare (pid 1)")
@@ -388,11 +397,7 @@ def test_every_command_stops_at_a_folder_another_holds(tmp_path, capsys, command
     """The lock, for every command (sensitivity took none; identify, trace-structure none)."""
     argv, _ = _command(tmp_path, command)
     held = tmp_path / "held"
-    held.mkdir()
-    with (held / ".lock").open("a+") as f:
-        fcntl.flock(f, fcntl.LOCK_EX | fcntl.LOCK_NB)
-        f.write("a compare (pid 1)\n")
-        f.flush()
+    with _held(held):
         code, err = _main(capsys, *argv, "--out", str(held))
     _one_line_exit_2(code, err, f"--out: {held} is in use by a compare (pid 1)")
     assert sorted(os.listdir(held)) == [".lock"]

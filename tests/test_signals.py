@@ -92,6 +92,23 @@ def test_a_run_whose_controller_is_stuck_in_step_stops_at_once(tmp_path, how, si
         assert summary["duration_s"] == pytest.approx(0.050)
 
 
+def _start_stuck(tmp_path, command: str, more: str = "", methods_after: str = ""):
+    """``command`` ("hdsim run" or "experiments.compare") of an asleep Stuck controller (with
+    ``more`` code in its file; the compare's other ``methods_after`` it), into tmp_path/o,
+    once it is stuck."""
+    marker = tmp_path / "stuck"
+    path = tmp_path / "stuck.py"
+    path.write_text(STUCK.format(how="asleep", marker=str(marker), loop=LOOPS["asleep"]) + more)
+    common = ["--duration", "5", "--rerun", "off", "--out", str(tmp_path / "o")]
+    if command == "hdsim run":
+        proc = _start(["-m", "hdsim", "run", "--controller", f"{path}:Stuck", *common])
+    else:
+        proc = _start(["-m", "experiments.compare", "--methods", f"{path}:Stuck{methods_after}",
+                       "--workers", "1", *common])
+    _wait_for(marker.exists, proc)
+    return proc
+
+
 SLOW_TEARDOWN = '''
 
 class SlowTeardown:
@@ -109,18 +126,8 @@ def test_a_stopped_command_does_not_wait_for_pythons_teardown(tmp_path, command)
     of its modules (2.4-3.7 s of garbage collection after a compare on a loaded machine,
     during which the watchdog thread cannot run) is skipped, through both entry points
     (``hdsim``'s and ``experiments/*.py``'s). Fails (5 s) where it is waited for."""
-    marker = tmp_path / "stuck"
-    path = tmp_path / "stuck.py"
-    path.write_text(STUCK.format(how="asleep", marker=str(marker), loop=LOOPS["asleep"])
-                    + SLOW_TEARDOWN)
     out = tmp_path / "o"
-    common = ["--duration", "5", "--rerun", "off", "--out", str(out)]
-    if command == "hdsim run":
-        proc = _start(["-m", "hdsim", "run", "--controller", f"{path}:Stuck", *common])
-    else:
-        proc = _start(["-m", "experiments.compare", "--methods", f"{path}:Stuck",
-                       "--workers", "1", *common])
-    _wait_for(marker.exists, proc)
+    proc = _start_stuck(tmp_path, command, SLOW_TEARDOWN)
     elapsed, stdout, stderr = _stop(proc, signal.SIGTERM)
     assert elapsed < STOP_S and proc.returncode == 130, (elapsed, stderr)
     assert "interrupted" in stdout + stderr and "Traceback" not in stderr
@@ -222,16 +229,7 @@ def test_a_second_ctrl_c_during_the_shutdown_of_the_first_ends_in_one_line(tmp_p
     """Ctrl-C pressed again (and again) while the first one's shutdown runs: the process still
     ends within STOP_S, exit code 130, with one line saying it was interrupted and no
     traceback (a second KeyboardInterrupt raised in the shutdown's own code printed one)."""
-    marker = tmp_path / "stuck"
-    path = tmp_path / "stuck.py"
-    path.write_text(STUCK.format(how="asleep", marker=str(marker), loop=LOOPS["asleep"]))
-    common = ["--duration", "5", "--rerun", "off", "--out", str(tmp_path / "o")]
-    if command == "hdsim run":
-        proc = _start(["-m", "hdsim", "run", "--controller", f"{path}:Stuck", *common])
-    else:
-        proc = _start(["-m", "experiments.compare", "--methods", f"{path}:Stuck,pi",
-                       "--workers", "1", *common])
-    _wait_for(marker.exists, proc)
+    proc = _start_stuck(tmp_path, command, methods_after=",pi")
     t0 = time.monotonic()
     proc.send_signal(signal.SIGINT)
     while proc.poll() is None and time.monotonic() - t0 < 10:
