@@ -92,6 +92,23 @@ def test_a_run_whose_controller_is_stuck_in_step_stops_at_once(tmp_path, how, si
         assert summary["duration_s"] == pytest.approx(0.050)
 
 
+def _start_stuck(tmp_path, command: str, more: str = "", methods_after: str = ""):
+    """``command`` ("hdsim run" or "experiments.compare") of an asleep Stuck controller (with
+    ``more`` code in its file; the compare's other ``methods_after`` it), into tmp_path/o,
+    once it is stuck."""
+    marker = tmp_path / "stuck"
+    path = tmp_path / "stuck.py"
+    path.write_text(STUCK.format(how="asleep", marker=str(marker), loop=LOOPS["asleep"]) + more)
+    common = ["--duration", "5", "--rerun", "off", "--out", str(tmp_path / "o")]
+    if command == "hdsim run":
+        proc = _start(["-m", "hdsim", "run", "--controller", f"{path}:Stuck", *common])
+    else:
+        proc = _start(["-m", "experiments.compare", "--methods", f"{path}:Stuck{methods_after}",
+                       "--workers", "1", *common])
+    _wait_for(marker.exists, proc)
+    return proc
+
+
 SLOW_TEARDOWN = '''
 
 class SlowTeardown:
@@ -109,18 +126,8 @@ def test_a_stopped_command_does_not_wait_for_pythons_teardown(tmp_path, command)
     of its modules (2.4-3.7 s of garbage collection after a compare on a loaded machine,
     during which the watchdog thread cannot run) is skipped, through both entry points
     (``hdsim``'s and ``experiments/*.py``'s). Fails (5 s) where it is waited for."""
-    marker = tmp_path / "stuck"
-    path = tmp_path / "stuck.py"
-    path.write_text(STUCK.format(how="asleep", marker=str(marker), loop=LOOPS["asleep"])
-                    + SLOW_TEARDOWN)
     out = tmp_path / "o"
-    common = ["--duration", "5", "--rerun", "off", "--out", str(out)]
-    if command == "hdsim run":
-        proc = _start(["-m", "hdsim", "run", "--controller", f"{path}:Stuck", *common])
-    else:
-        proc = _start(["-m", "experiments.compare", "--methods", f"{path}:Stuck",
-                       "--workers", "1", *common])
-    _wait_for(marker.exists, proc)
+    proc = _start_stuck(tmp_path, command, SLOW_TEARDOWN)
     elapsed, stdout, stderr = _stop(proc, signal.SIGTERM)
     assert elapsed < STOP_S and proc.returncode == 130, (elapsed, stderr)
     assert "interrupted" in stdout + stderr and "Traceback" not in stderr
@@ -215,3 +222,75 @@ def test_a_real_scheduler_passes_the_check(capsys):
                       scheduler_kwargs={"dashboard": False}) as cluster:
         check_scheduler(cluster.scheduler_address)
     assert "no workers yet" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("command", ["hdsim run", "experiments.compare"])
+def test_a_second_ctrl_c_during_the_shutdown_of_the_first_ends_in_one_line(tmp_path, command):
+    """Ctrl-C pressed again (and again) while the first one's shutdown runs: the process still
+    ends within STOP_S, exit code 130, with one line saying it was interrupted and no
+    traceback (a second KeyboardInterrupt raised in the shutdown's own code printed one)."""
+    proc = _start_stuck(tmp_path, command, methods_after=",pi")
+    t0 = time.monotonic()
+    proc.send_signal(signal.SIGINT)
+    while proc.poll() is None and time.monotonic() - t0 < 10:
+        time.sleep(0.005)
+        proc.send_signal(signal.SIGINT)              # every 5 ms until it has ended
+    elapsed = time.monotonic() - t0
+    stdout, stderr = proc.communicate(timeout=30)
+    said = [ln for ln in (stdout + stderr).splitlines() if ln.startswith("interrupted")]
+    assert proc.returncode == 130 and elapsed < STOP_S, (elapsed, stderr)
+    assert "Traceback" not in stderr and len(said) == 1, stdout + stderr
+
+
+def test_a_second_signal_to_a_run_that_swallowed_the_first_says_so_and_stops_at_once(tmp_path):
+    """A controller that swallows the first Ctrl-C: a second one ends the process at once,
+    and the one line says it was the second signal (it said "still busy 1.5 s after the
+    signal" 0.3 s after it)."""
+    marker = tmp_path / "stuck"
+    path = tmp_path / "stuck.py"
+    path.write_text(STUCK.format(how="deaf", marker=str(marker), loop=LOOPS["deaf"]))
+    proc = _start(["-m", "hdsim", "run", "--controller", f"{path}:Stuck", "--duration", "5",
+                   "--rerun", "off", "--out", str(tmp_path / "o")])
+    _wait_for(marker.exists, proc)
+    t0 = time.monotonic()
+    proc.send_signal(signal.SIGINT)
+    time.sleep(0.3)
+    elapsed, stdout, stderr = _stop(proc, signal.SIGINT)
+    said = [ln for ln in (stdout + stderr).splitlines() if ln.startswith("interrupted")]
+    assert proc.returncode == 130 and time.monotonic() - t0 < GRACE_S, (elapsed, stderr)
+    assert said == ["interrupted: a second signal, stopped at once (the files written so far are "
+                    "whole; the work under way is lost)"], stdout + stderr
+
+
+LEAVES_A_THREAD = """
+import threading, time
+import numpy as np
+
+class T:
+    '''Starts a thread that outlives the run (not a daemon): Python's exit waits for it.'''
+    def __init__(self, config):
+        threading.Thread(target=time.sleep, args=(3600,), name="the controller's").start()
+
+    def reset(self, rng):
+        pass
+
+    def step(self, t, x_counts, v, reference):
+        return np.zeros(2)
+"""
+
+
+def test_a_controller_that_leaves_a_thread_running_does_not_keep_the_process(tmp_path):
+    """The run was written, then the process waited for the thread for ever (and a signal
+    there was a traceback from threading's shutdown)."""
+    path = tmp_path / "threaded.py"
+    path.write_text(LEAVES_A_THREAD)
+    out = tmp_path / "o"
+    proc = _start(["-m", "hdsim", "run", "--controller", f"{path}:T", "--duration", "0.1",
+                   "--rerun", "off", "--out", str(out)])
+    try:
+        stdout, stderr = proc.communicate(timeout=300)
+    finally:
+        proc.kill()
+    assert proc.returncode == 0, stderr
+    assert (out / "summary.json").is_file() and f"wrote {out}" in stdout
+    assert "note: 1 thread(s) still running 2 s after the command ended (the controller's" in stderr

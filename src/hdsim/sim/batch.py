@@ -22,6 +22,7 @@ from __future__ import annotations
 import hashlib
 import json
 import logging
+import os
 import shutil
 import sys
 import threading
@@ -38,6 +39,7 @@ from hdsim import PACKAGE, code_fingerprint, signals
 from hdsim.config import Config
 from hdsim.controllers.python_api import file_spec_path, is_python_controller, source_fingerprint
 from hdsim.friction.profiles import has_members
+from hdsim.inputs import open_regular, read_text
 from hdsim.kernel_cache import prepare_worker
 from hdsim.params import ConfigError, short
 from hdsim.sim.compile import compile_loop
@@ -135,6 +137,7 @@ SKIPPED_LISTED = 10            # runs named when a batch is interrupted; the res
 # (ValueError, UnicodeDecodeError among them), a broken run.npz (zipfile, numpy); anything
 # else is a bug of the reader and is raised, not taken for damage
 DAMAGED = (OSError, ValueError, EOFError, zipfile.BadZipFile)
+MAX_ENTRY_TEXT_BYTES = 2**20          # an entry's manifest.json or metrics.json: a few kB
 RUN_FILES = ("timeseries.parquet", "events.parquet", "summary.json")
 
 
@@ -144,12 +147,12 @@ def run_files(jobs: list[Job]) -> list[Path]:
 
 
 def _digest(path: Path) -> list:
-    """[size in bytes, sha256] of a file."""
+    """[size in bytes, sha256] of a regular file (a FIFO put there: a ConfigError, not a wait)."""
     h = hashlib.sha256()
-    with path.open("rb") as f:
+    with open_regular(path, path.name) as f:
         for block in iter(lambda: f.read(1 << 20), b""):
             h.update(block)
-    return [path.stat().st_size, h.hexdigest()]
+        return [os.fstat(f.fileno()).st_size, h.hexdigest()]
 
 
 def _load(job: Job, entry: Path) -> Result | None:
@@ -158,7 +161,7 @@ def _load(job: Job, entry: Path) -> Result | None:
     if not manifest.exists():
         return None
     try:
-        recorded = json.loads(manifest.read_text())
+        recorded = json.loads(read_text(manifest, MANIFEST, MAX_ENTRY_TEXT_BYTES))
         if not (isinstance(recorded, dict) and set(recorded) == {"entry", "run"}
                 and isinstance(recorded["entry"], dict) and isinstance(recorded["run"], dict)
                 and "metrics.json" in recorded["entry"]
@@ -174,7 +177,8 @@ def _load(job: Job, entry: Path) -> Result | None:
         for path, digest in files.items():
             if not path.exists() or _digest(path) != digest:
                 raise ValueError(f"{path.name} {'missing' if not path.exists() else 'changed'}")
-        metrics, failure = _metrics(job, json.loads((entry / "metrics.json").read_text()))
+        metrics, failure = _metrics(job, json.loads(read_text(entry / "metrics.json", "metrics.json",
+                                                              MAX_ENTRY_TEXT_BYTES)))
         timeseries = job.folder / "timeseries.parquet" if recorded["run"] else None   # its samples
         run = read_run_data(entry / "run.npz", job.config, job.controller, timeseries) if job.keep else None
     except DAMAGED as exc:
@@ -305,6 +309,7 @@ def compile_kernels(jobs: list[Job], idle: Callable[[], None] = lambda: None) ->
 
 def _distributed(jobs, entries, todo, results, bar, workers, scheduler, done) -> None:
     from distributed import as_completed
+    from distributed.scheduler import KilledWorker
 
     # the workers start (and import hdsim) once the compile here leaves a core free: at once
     # when the kernels are cached, else while the last kernel compiles on one core
@@ -322,6 +327,13 @@ def _distributed(jobs, entries, todo, results, bar, workers, scheduler, done) ->
         except (OSError, TimeoutError) as exc:     # gone since check_scheduler asked it
             raise SchedulerLost(f"the Dask scheduler {scheduler} went away before the runs "
                                 f"started ({short(str(exc), 60)}); no run was sent to it") from None
+        except RuntimeError as exc:                # "Nanny failed to start": a local worker
+            if scheduler or signals.signalled():   # process ended as it started (SIGTERM, OOM)
+                raise
+            signals.kill_children()                # the workers that did start
+            raise SchedulerLost(f"the local Dask cluster did not start ({str(exc).rstrip('.')}: a "
+                                f"worker process ended): {_kept(results)}; run the command "
+                                "again to compute them") from None
     except BaseException:              # Ctrl-C or a failed compile: close it once it is up
         if starting and not signals.signalled():
             starting[0].add_done_callback(_close_started)
@@ -336,13 +348,18 @@ def _distributed(jobs, entries, todo, results, bar, workers, scheduler, done) ->
                 except CancelledError as exc:               # the scheduler went away
                     if signals.signalled():
                         raise KeyboardInterrupt from None
-                    finished = sum(r is not None for r in results)
                     reason = getattr(exc, "reason", None) or type(exc).__name__
                     raise SchedulerLost(
                         f"the Dask scheduler {scheduler or 'of this process'} went away "
-                        f"({reason}): {finished} of {len(jobs)} runs "
-                        f"finished (kept in the cache), {len(jobs) - finished} did not; run the "
-                        "command again to compute them") from None
+                        f"({reason}): {_kept(results)}; run the command again to compute "
+                        "them") from None
+                except KilledWorker:                        # the run ends its process
+                    if signals.signalled():
+                        raise KeyboardInterrupt from None
+                    raise SchedulerLost(
+                        f"{jobs[i].name} ended every worker process that ran it (the run crashes "
+                        f"the interpreter or runs out of memory): "
+                        f"{_kept(results)}") from None
                 bar.update()
                 done(i, results[i])
         finally:
@@ -359,8 +376,16 @@ def _distributed(jobs, entries, todo, results, bar, workers, scheduler, done) ->
                         folder.rmdir()
 
 
+def _kept(results: list) -> str:
+    """How many of a batch's runs finished (cached) and how many did not."""
+    finished = sum(r is not None for r in results)
+    return (f"{finished} of {len(results)} runs finished (kept in the cache), "
+            f"{len(results) - finished} did not")
+
+
 class SchedulerLost(ConfigError):
-    """The Dask scheduler went away during a batch; the runs finished before are cached."""
+    """The Dask scheduler went away during a batch, or the local cluster did not start; the
+    runs finished before are cached."""
 
 
 def _checked(result: Result | OtherCode) -> Result:
@@ -423,8 +448,10 @@ def _start_cluster(scheduler: str | None, workers: int):
         n_workers=workers, threads_per_worker=1, processes=True,
         dashboard_address="127.0.0.1:0", scheduler_kwargs={"dashboard": False},
         silence_logs=logging.ERROR)
-    for name in ("distributed.client", "distributed.utils"):   # a lost scheduler's reconnect
-        logging.getLogger(name).setLevel(logging.CRITICAL)       # tracebacks: run_jobs says it
+    # a lost scheduler's reconnect tracebacks, a killed worker's task "marked as failed":
+    # run_jobs says what happened in one line
+    for name in ("distributed.client", "distributed.utils", "distributed.scheduler"):
+        logging.getLogger(name).setLevel(logging.CRITICAL)
     try:
         client = Client(scheduler or cluster, timeout=SCHEDULER_TIMEOUT_S)
         client.run(prepare_worker, __name__)

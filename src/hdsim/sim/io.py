@@ -22,6 +22,7 @@ import pyarrow.parquet as pq
 import yaml
 
 from hdsim.config import Config
+from hdsim.inputs import read_text
 from hdsim.loop_layout import SERIES
 from hdsim.network.network import EVENT_FIELDS, REASONS
 from hdsim.params import ConfigError, short
@@ -126,16 +127,35 @@ def write_csv(path: Path, rows: Iterable[dict], columns: Sequence[str]) -> None:
 
 RESULTS_RECORD = ".hdsim-results.json"   # in an output folder: whose results, and their files
 LOCK = ".lock"                           # in an output folder: cli.out_lock's
+MAX_RECORD_BYTES = 64 * 2**20            # a record of about a million files
 
 
-def results_record(out: Path, before_kinds: bool = False) -> tuple[str | None, list[str]]:
+def _record_text(out: Path) -> str:
+    """The text of ``out``'s record, read without blocking (a FIFO there is refused, not
+    waited on); a ConfigError (a ValueError) or an OSError if it cannot be."""
+    return read_text(out / RESULTS_RECORD, f"--out: {out / RESULTS_RECORD}", MAX_RECORD_BYTES)
+
+
+def check_record(out: Path) -> None:
+    """``out``'s record, if there is one, is a regular file hdsim can read: a FIFO, a device
+    or a folder of that name is refused in one line (never waited on, nor replaced)."""
+    if os.path.lexists(out / RESULTS_RECORD) and os.path.exists(out / RESULTS_RECORD):
+        try:
+            _record_text(out)
+        except ConfigError as exc:
+            raise ConfigError(f"{exc}; remove it or choose another --out") from None
+
+
+def results_record(out: Path, before_kinds: bool = False,
+                   written: bool = True) -> tuple[str | None, list[str]]:
     """(the command whose results ``out`` holds, the files of them it recorded): relative
-    paths to regular files inside ``out`` (anything else in a damaged or crafted record is
-    passed over); (None, []) without a record, or with one of an hdsim before kinds (a
-    list of files) unless ``before_kinds``: then (None, its files)."""
+    paths inside ``out``, to regular files (but not ``written``: also the files recorded
+    before they are written; anything else in a damaged or crafted record is passed over);
+    (None, []) without a record, or with one of an hdsim before kinds (a list of files)
+    unless ``before_kinds``: then (None, its files)."""
     try:
-        record = json.loads((out / RESULTS_RECORD).read_text())
-    except (OSError, ValueError):
+        record = json.loads(_record_text(out))
+    except (OSError, ValueError):              # no record, a damaged one, a FIFO: none
         return None, []
     if before_kinds and isinstance(record, list):
         record = {"kind": None, "files": record}
@@ -147,7 +167,8 @@ def results_record(out: Path, before_kinds: bool = False) -> tuple[str | None, l
     def ours(name) -> bool:
         return (isinstance(name, str) and not Path(name).is_absolute()
                 and ".." not in Path(name).parts and name not in (RESULTS_RECORD, LOCK)
-                and os.path.realpath(out / name).startswith(inside) and (out / name).is_file())
+                and os.path.realpath(out / name).startswith(inside)
+                and (not written or (out / name).is_file()))
 
     return record["kind"], [n for n in record["files"] if ours(n)]
 
@@ -171,8 +192,9 @@ def claim_results(out: Path, kind: str) -> None:
 
 def record_results(out: Path, files: Iterable[Path]) -> None:
     """Add ``files`` (under ``out``, about to be written or just written) to its record, so
-    that a command stopped before its end leaves none of them unrecorded."""
-    kind, names = results_record(out)
+    that a command stopped before its end leaves none of them unrecorded; the files recorded
+    before stay recorded, written or not yet."""
+    kind, names = results_record(out, written=False)
     if kind is not None:
         _write_record(out, kind, [*names, *_relative(out, files)])
 
