@@ -4,10 +4,15 @@ its twin, compiled once per argument type."""
 import os
 import subprocess
 import sys
+from typing import NamedTuple
 
-from numba import njit
+import numpy as np
+from numba import njit, types
+from numba.core import cgutils
+from numba.extending import intrinsic
+from numba.np.arrayobj import make_array
 
-from hdsim.jit import kernel
+from hdsim.jit import borrowed, kernel
 
 
 @kernel(cache=False)
@@ -99,3 +104,47 @@ def test_the_loop_runs_on_one_named_bundle_and_ends_with_a_status():
     k, status, detail = advance(loop, 0, 10)
     assert (k, status, detail) == (10, Status.ENDED, 0) and type(status) is Status
     assert Status.NON_FINITE.why(0, 0.0, 1.0) == "non-finite state, input or controller output"
+
+
+@intrinsic
+def _counted(typingctx, array):
+    """Whether numba counts references on ``array`` (it has a meminfo)."""
+    def codegen(context, builder, signature, args):
+        meminfo = make_array(signature.args[0])(context, builder, value=args[0]).meminfo
+        return builder.icmp_unsigned("!=", meminfo, cgutils.get_null_value(meminfo.type))
+
+    return types.boolean(array), codegen
+
+
+class _Bundle(NamedTuple):
+    values: np.ndarray
+    nested: tuple
+    rng: np.random.Generator
+    n: int
+
+
+@njit
+def _through_borrowed(bundle):
+    inner = borrowed(bundle)
+    inner.values[0] += 1.0                              # the caller's memory
+    counted = (_counted(bundle.values), _counted(inner.values), _counted(inner.nested[0]),
+               _counted(inner.nested[1]))
+    return counted, inner.rng.standard_normal(), inner.n, inner.nested[1][0]
+
+
+def test_borrowed_arrays_are_the_callers_without_reference_counts():
+    """``jit.borrowed``: every array of a nested tuple loses its meminfo, the data is the
+    caller's, and the other members (a Generator, an int) pass through; a thousand calls
+    leave the caller's objects' reference counts as they were."""
+    values, ints = np.zeros(3), np.array([4], np.int64)
+    bundle = _Bundle(values, (np.ones(2), ints), np.random.default_rng(1), 7)
+    expected = np.random.default_rng(1).standard_normal(1001)
+    counted, draw, n, first = _through_borrowed(bundle)
+    assert counted == (True, False, False, False)
+    assert (values[0], draw, n, first) == (1.0, expected[0], 7, 4)
+    before = [sys.getrefcount(x) for x in (values, ints, bundle.rng)]
+    for _ in range(999):
+        _through_borrowed(bundle)
+    assert [sys.getrefcount(x) for x in (values, ints, bundle.rng)] == before
+    assert values[0] == 1000.0
+    assert bundle.rng.standard_normal() == expected[1000]   # the Generator's state moved on

@@ -16,8 +16,11 @@ from __future__ import annotations
 import types as pytypes
 
 from numba import njit, types
+from numba.core import cgutils
 from numba.core.caching import NullCache
 from numba.core.registry import CPUDispatcher
+from numba.extending import intrinsic
+from numba.np.arrayobj import make_array
 
 WITHOUT_WRAPPERS = {"nopython": True, "no_cpython_wrapper": True, "no_cfunc_wrapper": True}
 
@@ -67,3 +70,32 @@ def kernel(function=None, *, cache: bool = True, inline: bool = False):
         return dispatcher
 
     return compiled if function is None else compiled(function)
+
+
+@intrinsic
+def borrowed(typingctx, value):
+    """``value`` (an array, or a tuple of them, nested) with every array's reference count
+    dropped: the same arrays, whose memory the caller keeps alive. numba counts a reference
+    on each array of a tuple whenever a kernel takes it as an argument or reads it from a
+    tuple, and releases it after, with an atomic add and subtract (NRT_incref, NRT_decref) on
+    the array's meminfo; an array without one (as ``numba.carray`` makes) skips both. The
+    loop's bundle holds about 150 arrays that live in Python for the whole call
+    (docs/PERFORMANCE.md, "Performance v4, third round")."""
+    def codegen(context, builder, signature, args):
+        out = _without_meminfo(context, builder, signature.args[0], args[0])
+        context.nrt.incref(builder, signature.return_type, out)   # the rest: a new reference
+        return out
+
+    return value(value), codegen
+
+
+def _without_meminfo(context, builder, typ, value):
+    if isinstance(typ, types.Array):
+        array = make_array(typ)(context, builder, value=value)
+        array.meminfo = cgutils.get_null_value(array.meminfo.type)
+        return array._getvalue()
+    if isinstance(typ, types.BaseTuple):
+        for i, member in enumerate(typ):
+            inner = _without_meminfo(context, builder, member, builder.extract_value(value, i))
+            value = builder.insert_value(value, inner, i)
+    return value

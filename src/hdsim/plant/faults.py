@@ -130,7 +130,7 @@ def faults_actuate(f: FaultArrays, t: float, u) -> None:
             u[j] = st[HELD_U]
 
 
-@kernel
+@kernel(inline=True)
 def faults_change_plant(f: FaultArrays, t: float, plant) -> None:
     """Once per fault, at its start: the resistance step or the payload (plant: a PlantArrays)."""
     for i in range(f.par.shape[0]):

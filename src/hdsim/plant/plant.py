@@ -273,7 +273,7 @@ def schedule(pl: PlantArrays, j: int, u: float, nodes: int, network_nodes: int) 
                        + pl.par[DELAY_PER_NETWORK_NODE] * network_nodes)
 
 
-@kernel
+@kernel(inline=True)
 def _command(pl: PlantArrays, i: int) -> None:
     """DAC and amplifier (6.1) onto MuJoCo's controls for substep i: the held command until
     the pending one arrives, both weighted by their time in a substep where it arrives (its
@@ -294,7 +294,7 @@ def _command(pl: PlantArrays, i: int) -> None:
         pl.ctrl[pl.ids[ACTUATOR + j]] = v
 
 
-@kernel
+@kernel(inline=True)
 def plant_step(mj_step, pl: PlantArrays, rng) -> None:
     """One control period: each motor's held command until its pending one (``schedule``)
     reaches the DAC, through the input chain, friction and MuJoCo substeps, then the next

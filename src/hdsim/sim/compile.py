@@ -102,7 +102,7 @@ def _compile_plant_side(loop: LoopInputs) -> None:
     _compile(sense, 0, loop.dt, loop.plant, loop.encoder, loop.faults, loop.ref_coef,
              loop.ref_table, loop.ref_state, loop.meas)
     _compile(actuate, loop.mj_step, 0, loop.counts_per_rad, loop.max_gap, loop.plant, loop.faults,
-             loop.ctrls, loop.log, loop.meas, np.zeros(2), loop.rng)
+             loop.motors, loop.log, loop.meas, np.zeros(2), loop.rng)
     others = [n for n in KERNELS.names() if n != ADAPTIVE_KERNEL]
     KERNELS.compile(numba.typeof(loop.ctrls[0]), *FLOATS, names=others)
 

@@ -25,7 +25,7 @@ from numba import njit
 from hdsim.controllers.base import U_A, U_K, U_SL, M
 from hdsim.controllers.kernel import controller_step
 from hdsim.controllers.reference import reference_sample
-from hdsim.jit import kernel
+from hdsim.jit import borrowed, kernel
 from hdsim.loop_layout import (
     A_M,
     CALLBACK,
@@ -102,6 +102,19 @@ class LogArrays(NamedTuple):
     counts: np.ndarray         # int64: snapshots taken, arm frames taken
 
 
+
+class MotorLog(NamedTuple):
+    """The arrays of one motor's ControllerArrays that ``actuate`` records and checks, built
+    once per run (``simulator.loop_inputs``): a kernel takes every array of a tuple it is
+    handed as arguments, and the controller's holds 39."""
+
+    state: np.ndarray          # ControllerArrays.state: u_k, u_a, u_sl, m, …
+    c0: np.ndarray             # its network's Ĉ_0 (1,), V
+    weights: np.ndarray        # Ĉ_i (n,), V
+    active: np.ndarray         # α_i > 0 (n,)
+    rule_kind: int             # its structural rule's kind (FUZZY: FA2 judges every node)
+
+
 @kernel
 def sense(k, dt, plant, encoder, faults, ref_coef, ref_table, ref_state, meas) -> None:
     """What the controllers see at sample k, into ``meas`` (``loop_layout``'s offsets): the
@@ -125,53 +138,36 @@ def control(ctrls, meas, counts_per_rad, plant, u) -> None:
     """Each motor's DAC volts into u; a motor whose last computation overran the period
     (``plant.busy``) misses this sample and keeps its pending command (6.2.3)."""
     pitch = 1.0 / counts_per_rad
-    for j in range(2):
-        if busy(plant, j):
-            u[j] = plant.pending_u[j]
-            continue
-        u[j] = controller_step(ctrls[j], meas[T], meas[COUNT + j] * pitch, meas[VEL + j],
-                               meas[X_M + j], meas[V_M + j], meas[A_M + j])
+    u[0] = _control_motor(ctrls[0], 0, meas, pitch, plant)   # ctrls[j] for a j not known
+    u[1] = _control_motor(ctrls[1], 1, meas, pitch, plant)   # when compiled copies all arrays
+
+
+@kernel(inline=True)
+def _control_motor(c, j, meas, pitch, plant) -> float:
+    if busy(plant, j):
+        return plant.pending_u[j]
+    return controller_step(c, meas[T], meas[COUNT + j] * pitch, meas[VEL + j], meas[X_M + j],
+                           meas[V_M + j], meas[A_M + j])
 
 
 @kernel
-def actuate(mj_step, k, counts_per_rad, max_gap, plant, faults, ctrls, log, meas, u, rng):
+def actuate(mj_step, k, counts_per_rad, max_gap, plant, faults, motors, log, meas, u, rng):
     """Log sample k, apply u to the plant for one period; returns (status, detail) of the
-    divergence checks."""
+    divergence checks. ``motors``: each motor's MotorLog."""
     t = meas[T]
-    s = log.series
     r = resistances(plant)
-    for j in range(2):
-        c, x_m = ctrls[j], meas[X_M + j]
-        s[E_COUNTS, k, j] = meas[COUNT + j] - x_m * counts_per_rad
-        s[X_M_COUNTS, k, j] = x_m * counts_per_rad
-        s[U_K_V, k, j], s[U_A_V, k, j] = c.state[U_K], c.state[U_A]
-        s[U_SL_V, k, j], s[M_SWITCH, k, j] = c.state[U_SL], c.state[M]
-        s[N_NODES, k, j] = _count_nonzero(c.net.active)
-        s[HELD, k, j] = 1.0 if busy(plant, j) else 0.0
-        s[U_V, k, j] = u[j]
-        s[X_COUNTS, k, j] = meas[COUNT + j]
-        s[Q_M_RAD, k, j] = meas[Q + j]
-        s[V_EST, k, j] = meas[VEL + j]
-        s[V_TRUE, k, j] = plant.qvel[plant.ids[ROTOR_DOF + j]]
-        s[RESISTANCE, k, j] = r[j]
+    _log_motor(log, k, 0, motors[0], counts_per_rad, plant, meas, u, r[0])
+    _log_motor(log, k, 1, motors[1], counts_per_rad, plant, meas, u, r[1])
     if log.snap_weights.shape[2] and k % log.every[0] == 0:
         n = log.counts[0]
-        for j in range(2):          # element by element, as below: numba's slice assignment
-            log.snap_c0[n, j] = ctrls[j].net.c0[0]          # is slow to compile (PERFORMANCE.md)
-            for i in range(log.snap_weights.shape[2]):
-                log.snap_weights[n, j, i] = ctrls[j].net.weights[i]
-                log.snap_active[n, j, i] = ctrls[j].net.active[i]
+        _snapshot(log, n, 0, motors[0])
+        _snapshot(log, n, 1, motors[1])
         log.counts[0] = n + 1
     faults_change_plant(faults, t, plant)
     u_plant = u.copy()
     faults_actuate(faults, t, u_plant)
-    for j in range(2):
-        if not busy(plant, j):               # computed this sample: due after its compute time
-            nodes = int(s[N_NODES, k, j])
-            if ctrls[j].rule.kind == FUZZY:  # FA2 judges every node (6.2.3's fuzzy part)
-                schedule(plant, j, u_plant[j], nodes, 0)
-            else:
-                schedule(plant, j, u_plant[j], 0, nodes)
+    _schedule_motor(plant, 0, u_plant[0], int(log.series[N_NODES, k, 0]), motors[0].rule_kind)
+    _schedule_motor(plant, 1, u_plant[1], int(log.series[N_NODES, k, 1]), motors[1].rule_kind)
     plant_step(mj_step, plant, rng)
     log.gap[k] = loop_gap(plant)
     if k % log.every[1] == 0:
@@ -180,7 +176,47 @@ def actuate(mj_step, k, counts_per_rad, max_gap, plant, faults, ctrls, log, meas
             for i in range(3):
                 log.arm_xyz[n, b, i] = plant.xpos[log.arm_ids[b], i]
         log.counts[1] = n + 1
-    return _divergence(plant, log.gap[k], max_gap, u, ctrls)
+    return _divergence(plant, log.gap[k], max_gap, u, motors)
+
+
+@kernel(inline=True)
+def _log_motor(log, k, j, motor, counts_per_rad, plant, meas, u, resistance) -> None:
+    """Motor j's part of sample k's row of ``log.series`` (motor: its MotorLog)."""
+    s, x_m = log.series, meas[X_M + j]
+    s[E_COUNTS, k, j] = meas[COUNT + j] - x_m * counts_per_rad
+    s[X_M_COUNTS, k, j] = x_m * counts_per_rad
+    s[U_K_V, k, j], s[U_A_V, k, j] = motor.state[U_K], motor.state[U_A]
+    s[U_SL_V, k, j], s[M_SWITCH, k, j] = motor.state[U_SL], motor.state[M]
+    s[N_NODES, k, j] = _count_nonzero(motor.active)
+    s[HELD, k, j] = 1.0 if busy(plant, j) else 0.0
+    s[U_V, k, j] = u[j]
+    s[X_COUNTS, k, j] = meas[COUNT + j]
+    s[Q_M_RAD, k, j] = meas[Q + j]
+    s[V_EST, k, j] = meas[VEL + j]
+    s[V_TRUE, k, j] = plant.qvel[plant.ids[ROTOR_DOF + j]]
+    s[RESISTANCE, k, j] = resistance
+
+
+@kernel(inline=True)
+def _snapshot(log, n, j, motor) -> None:
+    """Motor j's network (its MotorLog) into snapshot n, element by element: numba's slice
+    assignment is slow to compile (PERFORMANCE.md)."""
+    log.snap_c0[n, j] = motor.c0[0]
+    weights, active = motor.weights, motor.active
+    for i in range(log.snap_weights.shape[2]):
+        log.snap_weights[n, j, i] = weights[i]
+        log.snap_active[n, j, i] = active[i]
+
+
+@kernel(inline=True)
+def _schedule_motor(plant, j, u, nodes, rule_kind) -> None:
+    """Motor j's command, computed this sample unless it is still busy, due after its
+    compute time: FA2 judges every node (6.2.3's fuzzy part)."""
+    if not busy(plant, j):
+        if rule_kind == FUZZY:
+            schedule(plant, j, u, nodes, 0)
+        else:
+            schedule(plant, j, u, 0, nodes)
 
 
 class LoopInputs(NamedTuple):
@@ -200,6 +236,7 @@ class LoopInputs(NamedTuple):
     ref_table: tuple             # its tip-path table
     ref_state: tuple             # and its state
     ctrls: tuple                 # per motor: ControllerArrays
+    motors: tuple                # per motor: MotorLog, views of ctrls for actuate
     log: LogArrays               # what the run records
     meas: np.ndarray             # (MEAS_SIZE,) what sense writes (loop_layout's offsets)
     rng: np.random.Generator     # the run's one Generator
@@ -211,7 +248,7 @@ def external_sample(loop, k, u):
     then sense sample k + 1: the Gymnasium environment's step, in one call."""
     control(loop.ctrls, loop.meas, loop.counts_per_rad, loop.plant, u)
     status, detail = actuate(loop.mj_step, k, loop.counts_per_rad, loop.max_gap, loop.plant,
-                             loop.faults, loop.ctrls, loop.log, loop.meas, u, loop.rng)
+                             loop.faults, loop.motors, loop.log, loop.meas, u, loop.rng)
     sense(k + 1, loop.dt, loop.plant, loop.encoder, loop.faults, loop.ref_coef, loop.ref_table,
           loop.ref_state, loop.meas)
     return status, detail
@@ -225,21 +262,22 @@ def advance(loop, k, steps):
     controller failed at sample next k; detail: its code), or why the run diverged at sample
     next k − 1 (detail: MuJoCo's warning)."""
     u = np.empty(2)
-    # every field read once, before the samples: a field read from the bundle inside the
-    # loop costs numba a reference count on each of its arrays per read (12 % of a run)
+    # every field read once, before the samples, its arrays borrowed (``jit.borrowed``): a
+    # field read from the bundle inside the loop, or a tuple handed to a kernel, costs numba
+    # a reference count on each of its arrays, an atomic add and subtract (docs/PERFORMANCE.md)
     (mj_step, callback, python, dt, counts_per_rad, max_gap, plant, encoder, faults, ref_coef,
-     ref_table, ref_state, ctrls, log, meas, rng) = loop
+     ref_table, ref_state, ctrls, motors, log, meas, rng) = borrowed(loop)
+    events_1, events_2 = ctrls[0].net.n_events, ctrls[1].net.n_events
     while k < steps:
-        for j in range(2):
-            if ctrls[j].net.n_events[0] > EVENT_BUFFER:
-                return k, Status.DRAIN, 0
+        if events_1[0] > EVENT_BUFFER or events_2[0] > EVENT_BUFFER:
+            return k, Status.DRAIN, 0
         sense(k, dt, plant, encoder, faults, ref_coef, ref_table, ref_state, meas)
         if python:
             code = callback(k)
             if code != 0:
                 return k, Status.CONTROLLER_ERROR, code
         control(ctrls, meas, counts_per_rad, plant, u)
-        status, detail = actuate(mj_step, k, counts_per_rad, max_gap, plant, faults, ctrls, log,
+        status, detail = actuate(mj_step, k, counts_per_rad, max_gap, plant, faults, motors, log,
                                  meas, u, rng)
         k += 1
         if status != Status.RUNNING:
@@ -265,15 +303,15 @@ def _count_nonzero(x) -> int:
     return n
 
 
-@kernel
-def _divergence(plant, gap, max_gap, u, ctrls):
+@kernel(inline=True)
+def _divergence(plant, gap, max_gap, u, motors):
     total = u[0] + u[1]                       # NaN and inf spread through sums
     for i in range(plant.qpos.shape[0]):
         total += plant.qpos[i]
     for i in range(plant.qvel.shape[0]):
         total += plant.qvel[i]
-    for j in range(2):
-        total += ctrls[j].state[U_K] + ctrls[j].state[U_A] + ctrls[j].state[U_SL]
+    for state in (motors[0].state, motors[1].state):
+        total += state[U_K] + state[U_A] + state[U_SL]
     if not math.isfinite(total):
         return Status.NON_FINITE, 0
     if gap > max_gap:

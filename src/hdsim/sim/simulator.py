@@ -31,7 +31,7 @@ from hdsim.params import to_dict
 from hdsim.plant import Encoder, Plant
 from hdsim.plant.faults import Faults
 from hdsim.plant.mujoco_c import MJ_STEP, profiler_off
-from hdsim.sim.loop import NO_CALLBACK, LogArrays, LoopInputs, Status, compiled_advance
+from hdsim.sim.loop import NO_CALLBACK, LogArrays, LoopInputs, MotorLog, Status, compiled_advance
 
 ESTIMATE_PERIOD_S = 1.0
 ARM_PERIOD_S = 0.05
@@ -189,7 +189,10 @@ def loop_inputs(parts: Parts, log: LogArrays) -> LoopInputs:
         max_gap=sim.max_loop_gap, plant=parts.plant.arrays, encoder=parts.encoder.arrays,
         faults=parts.faults.arrays, ref_coef=tuple(r.coef for r in parts.refs),
         ref_table=tuple(r.table for r in parts.refs), ref_state=tuple(r.state for r in parts.refs),
-        ctrls=tuple(c.arrays for c in parts.ctrls), log=log, meas=parts.meas, rng=parts.rng)
+        ctrls=tuple(c.arrays for c in parts.ctrls),
+        motors=tuple(MotorLog(c.arrays.state, c.arrays.net.c0, c.arrays.net.weights, c.arrays.net.active,
+                              c.arrays.rule.kind) for c in parts.ctrls),
+        log=log, meas=parts.meas, rng=parts.rng)
 
 
 def advance_parts(parts: Parts, log: LogArrays, k: int, end: int) -> tuple[int, int, int]:
