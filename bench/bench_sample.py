@@ -14,7 +14,7 @@ of the repeats:
 - the same without the noslip passes, and without the friction constraint (frictionloss 0):
   where MuJoCo's extra cost in motion goes (each a different physics: for the profile only);
 - ``bare``: MuJoCo stepping the model at rest from its reset state, as bench/bench_run.py's
-  ``bare mj_step`` (the denominator of issue 32's ratio).
+  ``bare, at rest`` (bench_run's other denominator replays a whole run's MuJoCo inputs).
 
 ``loop − mujoco, moving`` is hdsim's own cost (sensing, controllers, input chain, friction
 level, logging, checks); the solver's iterations (all islands) are sampled every 100 substeps.
