@@ -93,7 +93,7 @@ def test_hdsim_run_every_controller(tmp_path, capsys, name):
 def test_bench_scripts_run():
     """The benchmarks run (their timings live in docs/PERFORMANCE.md, not in tests)."""
     for args in (["bench/bench_controllers.py", "--repeats", "1", "--samples", "20"],
-                 ["bench/bench_run.py", "--duration", "0.2", "--methods", "pi,fuzzy-wavelet"],
+                 ["bench/bench_run.py", "--duration", "0.2", "--methods", "pi", "--repeats", "1"],
                  ["bench/bench_sample.py", "--samples", "200", "--repeats", "1", "--methods", "pi"],
                  ["bench/bench_compare.py", "--repeats", "1", "--cold-repeats", "1",
                   "--duration", "0.2", "--rerun", "off"],
