@@ -401,3 +401,27 @@ def test_every_command_stops_at_a_folder_another_holds(tmp_path, capsys, command
         code, err = _main(capsys, *argv, "--out", str(held))
     _one_line_exit_2(code, err, f"--out: {held} is in use by a compare (pid 1)")
     assert sorted(os.listdir(held)) == [".lock"]
+
+
+def test_a_compare_stopped_part_way_leaves_no_table_of_the_runs_before(compare_out, capsys,
+                                                                       monkeypatch):
+    """A compare into an earlier compare's folder that is stopped before its table: the old
+    table, verdict and summary figures (of other runs) are gone, its runs' files and the
+    user's own file among the figures stay."""
+    from hdsim.study import compare
+
+    mine = compare_out / "figures" / "mine.png"
+    mine.write_bytes(b"the user's own figure")
+    old = set(_files(compare_out))
+    assert {"compare.md", "verdict.json", "figures/tracking_error.png"} <= old
+
+    def stopped(*args, **kwargs):
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(batch, "run_jobs", stopped)
+    with pytest.raises(KeyboardInterrupt):
+        compare.compare(load_config(sim={"duration": 0.2}), ["pi"], 1, compare_out, "off",
+                        None, 1)
+    left = set(_files(compare_out))
+    assert not left & set(compare.SUMMARY_FILES)
+    assert "runs/pi/seed0/summary.json" in left and mine.read_bytes() == b"the user's own figure"

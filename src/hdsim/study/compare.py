@@ -35,6 +35,12 @@ EXTRA_COLUMNS = {   # compare.csv's columns after the metrics: name → meaning 
     "failure": "why a run stopped early (it diverged, or its controller raised or returned "
                "nonsense), its scores then left empty; empty for a run that went the distance"}
 CSV_COLUMNS = ("method", "seed", "motor", *METRIC_NAMES, *EXTRA_COLUMNS)
+# what a compare writes about all its runs together (its runs' own files aside): an earlier
+# compare's are removed before the runs start, so that one stopped part-way leaves no table
+# beside runs it does not describe (config.yaml stays: it may be the --config given)
+SUMMARY_FILES = ("compare.csv", "compare.md", "verdict.json", "compare.rrd",
+                 "figures/tracking_error.png", "figures/node_count.png",
+                 "figures/learned_friction.png", "figures/pi_index_summary.png")
 
 
 @names_its_file
@@ -278,6 +284,7 @@ def compare(config: Config, methods: list[str], seeds: int, out: Path, mode: str
         record_results,
         remove_stale_temporaries,
         replace_results,
+        results_record,
         write_csv,
         write_text,
     )
@@ -295,6 +302,10 @@ def compare(config: Config, methods: list[str], seeds: int, out: Path, mode: str
     # opened with the first run back (on a cold cache, opening it first would hold the
     # compile up); a killed compare's temporary recording is removed here
     remove_stale_temporaries(out)
+    recorded = set(results_record(out)[1])      # a compare's (the lock checked the kind)
+    for name in SUMMARY_FILES:
+        if name in recorded:
+            (out / name).unlink(missing_ok=True)
     with atomic_path(out / "compare.rrd") if mode != "off" else nullcontext() as rrd:
         recording = functools.cache(lambda: open_recording(mode, url, rrd, methods, config,
                                                            "compare"))
