@@ -19,6 +19,23 @@ settings.register_profile("explore", deadline=timedelta(seconds=20),
 settings.load_profile(os.environ.get("HYPOTHESIS_PROFILE", "ci"))
 
 
+def _distributing(config) -> bool:
+    """Whether this is pytest-xdist's controller of workers (``-n 2``, as .ci/run runs the
+    suite), not one of its workers nor a suite in one process."""
+    return getattr(config.option, "dist", "no") != "no" and not hasattr(config, "workerinput")
+
+
+def pytest_sessionstart(session):
+    """Under pytest-xdist, the loop's kernels compiled here, once, before the workers start
+    (xdist starts them after this hook): otherwise both workers' first runs compile the same
+    kernels at once, on an empty cache (CI's) twice the work. The suite's runs share one
+    specialization of the loop; a cached one is only looked up (``sim.compile.compile_loop``)."""
+    if _distributing(session.config) and not session.config.option.collectonly:
+        from hdsim.sim.compile import compile_loop
+
+        compile_loop(load_config(), "pi")
+
+
 @pytest.fixture
 def rng():
     return np.random.default_rng(1234)
@@ -42,15 +59,27 @@ def default_sigint() -> None:
 def default_compare(tmp_path_factory):
     """The 5 s default compare as a user types it (a child process, the recording saved),
     run once for the tests that read what it leaves: tests/test_pinned.py its table,
-    tests/test_smoke.py its files, figures and recording. Returns (the finished process, its
-    --out folder)."""
+    tests/test_smoke.py its files, figures and recording; once for the whole suite under
+    pytest-xdist too (its workers share the parent of their temporary folders: the first to
+    ask runs it, under a lock, and leaves the process's result beside it for the other).
+    Returns (the finished process, its --out folder)."""
+    import fcntl
+    import json
     import subprocess
     import sys
 
     from hdsim import REPO_ROOT
 
-    out = tmp_path_factory.mktemp("default_compare") / "cmp"
-    proc = subprocess.run([sys.executable, "-m", "experiments.compare", "--duration", "5",
-                           "--rerun", "save", "--out", str(out)],
-                          capture_output=True, text=True, cwd=REPO_ROOT, timeout=900)
-    return proc, out
+    shared = tmp_path_factory.getbasetemp()
+    if os.environ.get("PYTEST_XDIST_WORKER"):
+        shared = shared.parent                      # every worker's basetemp is beside the others'
+    out, done = shared / "default_compare" / "cmp", shared / "default_compare" / "process.json"
+    out.parent.mkdir(exist_ok=True)
+    with open(shared / "default_compare.lock", "w") as lock:
+        fcntl.flock(lock, fcntl.LOCK_EX)            # the other worker waits for the first one's
+        if not done.exists():
+            proc = subprocess.run([sys.executable, "-m", "experiments.compare", "--duration", "5",
+                                   "--rerun", "save", "--out", str(out)],
+                                  capture_output=True, text=True, cwd=REPO_ROOT, timeout=900)
+            done.write_text(json.dumps([proc.args, proc.returncode, proc.stdout, proc.stderr]))
+    return subprocess.CompletedProcess(*json.loads(done.read_text())), out
