@@ -17,7 +17,7 @@ from hdsim.config import load_config
 from hdsim.sim.simulator import CHUNK_S, simulate
 from hdsim.thesis import THESIS
 from hdsim.viz.figures import _bars, grid_of
-from hdsim.viz.recording import layout, log_run, open_recording
+from hdsim.viz.recording import HISTOGRAM_PERIOD_S, TIMELINE, layout, log_run, open_recording
 
 METHODS = ["fuzzy-wavelet", "fuzzy-fourier", "pi", "sanner-wavelet"]
 DURATION_S = 1.2
@@ -124,7 +124,7 @@ def test_histogram_bins_are_the_networks_grid_in_degrees(store, config):
                 "sanner-wavelet": 360 / config.network.grid_nodes_per_level}
     for m, spacing in expected.items():
         cols = [c for c in data[f"/{m}/motor_1/histogram"] if "BarChart:abscissa" in c]
-        assert cols
+        assert len(cols) == 1 and TIMELINE not in cols[0]     # the bins logged once, static
         for c in cols:
             for row, widths in zip(c["BarChart:abscissa"].to_pylist(), c["BarChart:widths"].to_pylist(),
                                    strict=True):
@@ -133,6 +133,36 @@ def test_histogram_bins_are_the_networks_grid_in_degrees(store, config):
                 assert len(x) == round(360 / spacing)
                 np.testing.assert_allclose(widths, spacing)
     assert layout(config, "fuzzy-fourier").network == "harmonics"
+
+
+def test_histograms_are_each_seconds_active_nodes_sent_in_columns(store, runs, config):
+    """Per motor, a row of bar heights a simulated second (the snapshots' active nodes per
+    bin of the grid, or per harmonic), all of a run's rows in one column: one chunk."""
+    data, *_ = store
+    for m, run in runs.items():
+        lay = layout(config, m)
+        if lay.network == "none":
+            assert f"/{m}/motor_1/histogram" not in data
+            continue
+        every = round(HISTOGRAM_PERIOD_S / (run.snapshots[1]["t_s"] - run.snapshots[0]["t_s"]))
+        shown = run.snapshots[::every]
+        for j in (1, 2):
+            chunks = [c for c in data[f"/{m}/motor_{j}/histogram"] if "BarChart:values" in c]
+            assert len(chunks) == 1, m
+            t = np.array(chunks[0][TIMELINE].to_pylist()) / 1e9 if \
+                pa.types.is_integer(chunks[0][TIMELINE].type) else \
+                np.array([v.total_seconds() for v in chunks[0][TIMELINE].to_pylist()])
+            np.testing.assert_allclose(t, [sn["t_s"] for sn in shown], atol=1e-9)
+            for row, sn in zip(chunks[0]["BarChart:values"].to_pylist(), shown, strict=True):
+                a = sn["active"][j - 1]
+                if lay.network == "positions":
+                    grid = np.array(lay.grid_deg)
+                    want = np.bincount(np.searchsorted(grid, np.round(run.node_position_deg[a], 9)),
+                                       minlength=len(grid))
+                else:
+                    want = np.bincount(run.node_level[a], minlength=lay.harmonics + 1)[1:]
+                assert row[0]["shape"] == [len(want)]
+                np.testing.assert_array_equal(row[0]["buffer"], want)
 
 
 def test_no_nan_position_is_logged(store):

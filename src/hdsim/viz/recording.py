@@ -18,6 +18,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
+import pyarrow as pa
 import rerun as rr
 import rerun.blueprint as rrb
 
@@ -353,22 +354,36 @@ class RunLogger:
                              .partition(lengths))
         period = run.snapshots[1]["t_s"] - run.snapshots[0]["t_s"] if len(run.snapshots) > 1 else 1.0
         every = max(1, int(round(HISTOGRAM_PERIOD_S / period)))
-        for i, sn in enumerate(snaps, start=self.snaps):
-            if i % every:
-                continue
-            rec.set_time(TIMELINE, duration=sn["t_s"])
-            a = sn["active"][j - 1]
-            if lay.network == "positions":
+        shown = [(sn["t_s"], sn["active"][j - 1]) for i, sn in enumerate(snaps, start=self.snaps)
+                 if i % every == 0]
+        if shown:
+            if not self.snaps:
+                self._bars_frame(base, lay)
+            if lay.network == "positions":   # nodes per bin of the grid
                 grid = np.array(lay.grid_deg)
-                at = np.searchsorted(grid, np.round(run.node_position_deg[a], 9))
-                counts = np.bincount(at, minlength=len(grid))
-                rec.log(f"{base}/histogram", rr.BarChart(counts, abscissa=grid, color=COLOR["nodes"],
-                                                         widths=np.full(len(grid), lay.spacing_deg)))
-            else:
-                n = np.arange(1, lay.harmonics + 1)
-                counts = np.bincount(run.node_level[a], minlength=lay.harmonics + 1)[1:]
-                rec.log(f"{base}/histogram", rr.BarChart(counts, abscissa=n, color=COLOR["nodes"]))
+                counts = [np.bincount(np.searchsorted(grid, np.round(run.node_position_deg[a], 9)),
+                                      minlength=len(grid)) for _, a in shown]
+            else:                            # active terms per harmonic n = 1 … harmonics
+                counts = [np.bincount(run.node_level[a], minlength=lay.harmonics + 1)[1:]
+                          for _, a in shown]
+            rec.send_columns(f"{base}/histogram",
+                             [rr.TimeColumn(TIMELINE, duration=[t for t, _ in shown])],
+                             [_bar_values(counts)])
         self._learned(run, j)
+
+    def _bars_frame(self, base: str, lay: Layout) -> None:
+        """The histogram's bins (abscissa, widths) and colour, logged once: only the bars'
+        heights change with time."""
+        chart = rr.BarChart
+        if lay.network == "positions":
+            x, widths = np.array(lay.grid_deg), np.full(len(lay.grid_deg), lay.spacing_deg)
+        else:
+            x, widths = np.arange(1, lay.harmonics + 1), np.ones(lay.harmonics)
+        self.rec.log(f"{base}/histogram", [
+            rr.components.TensorDataBatch(x).described(chart.descriptor_abscissa()),
+            rr.components.LengthBatch(widths).described(chart.descriptor_widths()),
+            rr.components.ColorBatch([COLOR["nodes"]]).described(chart.descriptor_color())],
+            static=True)
 
     def _learned(self, run: Run, j: int) -> None:
         """f̂_p every second, clipped to the plotted range; a clipped curve turns red and its
@@ -462,6 +477,25 @@ class RunLogger:
             text += f"\n**diverged**: {run.diverged}\n"
         self.rec.log(f"/{self.path}/about", rr.TextDocument(text, media_type="text/markdown"),
                      static=True)
+
+
+class _Rows:
+    """An Arrow array as the component batch ``rr.ComponentColumn`` takes."""
+
+    def __init__(self, array: pa.Array):
+        self.array = array
+
+    def as_arrow_array(self) -> pa.Array:
+        return self.array
+
+
+def _bar_values(rows: list[np.ndarray]) -> rr.ComponentColumn:
+    """BarChart's values, one 1-D tensor a time, as one column for ``send_columns``: Rerun
+    0.46's ``BarChart.columns`` and ``TensorDataBatch`` refuse more than one tensor ("Bar chart
+    data should only be 1D", "Tensors do not support batches"), so each row is converted
+    alone and the Arrow arrays joined."""
+    tensors = pa.concat_arrays([rr.components.TensorDataBatch(r).as_arrow_array() for r in rows])
+    return rr.ComponentColumn(rr.BarChart.descriptor_values(), _Rows(tensors))
 
 
 # ---------------------------------------------------------------------------- geometry
