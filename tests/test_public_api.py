@@ -53,6 +53,19 @@ def test_the_registry_is_full_wherever_it_is_imported_from():
     assert noqa == []
 
 
+def test_a_compare_without_a_recording_nor_seeds_imports_neither_rerun_nor_scipy_stats(tmp_path):
+    """Nothing imported that the command does not use: the figures' colours sit apart from
+    the recording (rerun), and one seed has no interval nor paired test (scipy.stats)."""
+    code = ("import sys; from experiments.compare import main; "
+            f"code = main(['--methods', 'pi', '--duration', '0.01', '--workers', '1', "
+            f"'--rerun', 'off', '--out', {str(tmp_path / 'o')!r}]); "
+            "print(code, 'rerun' in sys.modules, 'scipy.stats' in sys.modules)")
+    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                          cwd=REPO_ROOT, timeout=300)
+    assert proc.returncode == 0, proc.stderr
+    assert proc.stdout.split()[-3:] == ["0", "False", "False"]
+
+
 @pytest.mark.parametrize("basis", THESIS_BASES)
 def test_each_thesis_network_has_its_static_fuzzy_and_soft_variants(basis):
     for prefix, rule in (("static", "static"), ("fuzzy", "fuzzy"), ("soft-fuzzy", "fuzzy")):

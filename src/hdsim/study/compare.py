@@ -273,7 +273,8 @@ def compare(config: Config, methods: list[str], seeds: int, out: Path, mode: str
         write_text,
     )
     from hdsim.viz.figures import comparison_figures, method_figures, pi_summary
-    from hdsim.viz.recording import log_run, open_recording
+    if mode != "off":                # rerun: 0.3 s of imports that --rerun off does not use
+        from hdsim.viz.recording import log_run, open_recording
 
     check_members(config, members)
     base_seed = config.sim.seed
@@ -287,8 +288,8 @@ def compare(config: Config, methods: list[str], seeds: int, out: Path, mode: str
     # compile up); a killed compare's temporary recording is removed here
     remove_stale_temporaries(out)
     with atomic_path(out / "compare.rrd") if mode != "off" else nullcontext() as rrd:
-        recording = functools.cache(lambda: open_recording(mode, url, rrd, methods, config,
-                                                           "compare"))
+        recording = functools.cache(lambda: None if mode == "off" else
+                                    open_recording(mode, url, rrd, methods, config, "compare"))
 
         def draw(i, result):
             if jobs[i].keep:
@@ -338,6 +339,23 @@ def compare(config: Config, methods: list[str], seeds: int, out: Path, mode: str
     return 0
 
 
+def _t_quantile(dof: int) -> float:
+    """The 97.5 % quantile of Student's t with ``dof`` degrees of freedom."""
+    from scipy import stats  # here, not in every worker (which imports this module)
+
+    return float(stats.t.ppf(0.975, dof))
+
+
+def _paired_p(a: list[float], b: list[float]) -> float:
+    """p of the paired t-test of ``a`` against ``b``; NaN below two pairs, as scipy gives it,
+    without importing scipy.stats (0.6 s of CPU) for a compare of one seed, the default."""
+    if len(a) < 2:
+        return math.nan
+    from scipy import stats
+
+    return float(stats.ttest_rel(a, b).pvalue)
+
+
 def seed_statistics(rows: list[dict], methods: list[str]) -> str:
     """Mean and 95 % confidence interval over runs ((member, seed) pairs) of the PI index
     (mean of both motors of a run: they share its arm, so they are one sample), and a paired
@@ -345,8 +363,6 @@ def seed_statistics(rows: list[dict], methods: list[str]) -> str:
     seed). A method with failed runs ranks below every method without (fewer failures first,
     then by the mean of its other runs), its failed runs in no mean, and its pairs are not
     tested."""
-    from scipy import stats  # here, not in every worker (which imports this module)
-
     per_seed = {m: {} for m in methods}
     for r in rows:
         if not r["failure"]:
@@ -364,7 +380,7 @@ def seed_statistics(rows: list[dict], methods: list[str]) -> str:
     for rank, m in enumerate(ranked, 1):
         x = samples[m]
         mean = f"{np.mean(x):.2f}" if len(x) else "—"
-        half = (f"± {stats.t.ppf(0.975, len(x) - 1) * np.std(x, ddof=1) / np.sqrt(len(x)):.2f}"
+        half = (f"± {_t_quantile(len(x) - 1) * np.std(x, ddof=1) / np.sqrt(len(x)):.2f}"
                 if len(x) > 1 else "—")
         lines.append(f"| {rank} | {m} | {mean} | {half} | {len(x)} | {failed[m]} |")
     lines += ["", "| pair (better < worse) | paired t-test across runs, p | differ at 5 %? |",
@@ -374,7 +390,7 @@ def seed_statistics(rows: list[dict], methods: list[str]) -> str:
             lines.append(f"| {a} < {b} | — (failed runs: not tested) | — |")
             continue
         both = sorted(per_run[a].keys() & per_run[b].keys())
-        p = float(stats.ttest_rel([per_run[a][k] for k in both], [per_run[b][k] for k in both]).pvalue)
+        p = _paired_p([per_run[a][k] for k in both], [per_run[b][k] for k in both])
         lines.append(f"| {a} < {b} | {p:.3g} | {'yes' if p < 0.05 else 'no'} |")
     return "\n".join(lines) + "\n"
 

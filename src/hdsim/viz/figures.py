@@ -14,8 +14,8 @@ from hdsim.catalog import CONTROLLERS, network_nodes  # noqa: E402
 from hdsim.controllers.python_api import folder_name  # noqa: E402
 from hdsim.sim.io import atomic_write  # noqa: E402
 from hdsim.sim.simulator import Run  # noqa: E402
-from hdsim.viz.recording import COLOR as RECORDING_COLOR  # noqa: E402
-from hdsim.viz.recording import LEVEL_COLORS as RECORDING_LEVEL_COLORS  # noqa: E402
+from hdsim.viz.colors import COLOR as RECORDING_COLOR  # noqa: E402
+from hdsim.viz.colors import LEVEL_COLORS as RECORDING_LEVEL_COLORS  # noqa: E402
 
 HISTOGRAM_TIMES_S = (0, 20, 40, 60, 80, 100)
 MOTOR = 0  # figures show motor 1, as the thesis shows one joint

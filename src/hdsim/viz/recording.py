@@ -28,6 +28,7 @@ from hdsim.controllers.python_api import folder_name, is_python_controller
 from hdsim.plant import Plant
 from hdsim.sim.metrics import motor_metrics
 from hdsim.sim.simulator import ARM_BODIES, Run
+from hdsim.viz.colors import COLOR, LEVEL_COLORS
 from hdsim.viz.viewer_process import viewer_sink
 
 SERIES_STEP = 5                 # samples per logged point of the time series (200 Hz)
@@ -35,16 +36,6 @@ HISTOGRAM_PERIOD_S = 1.0        # a histogram and an f̂_p curve every simulated
 REFERENCE_DOT_S = 1.0           # spacing of the dots of a thesis reference level
 TIMELINE = "sim_time"
 
-# One colour per quantity, in every tab (RGB).
-COLOR = {
-    "e": (235, 87, 70), "thesis": (170, 170, 170), "nodes": (80, 150, 240),
-    "u": (235, 235, 235), "u_k": (255, 185, 60), "u_a": (90, 200, 120), "u_sl": (205, 100, 230),
-    "m": (70, 200, 215), "f_true": (235, 235, 235), "f_hat": (255, 150, 30),
-    "f_clipped": (255, 60, 60), "axis": (120, 120, 120), "link": (200, 200, 200),
-    "tip_path": (80, 150, 240), "reference": (255, 150, 30), "slot": (75, 75, 75),
-}
-LEVEL_COLORS = [(90, 140, 255), (0, 205, 205), (90, 225, 100), (240, 225, 60), (255, 150, 40),
-                (255, 80, 100), (225, 95, 225), (170, 170, 255), (210, 210, 210), (255, 200, 200)]
 
 @dataclass(frozen=True)
 class Layout:
