@@ -184,9 +184,10 @@ def test_ctrl_c_during_a_run_keeps_what_was_simulated(tmp_path):
 
 def test_a_compare_stopped_after_a_run_leaves_the_last_recording_whole(tmp_path, capsys,
                                                                         monkeypatch):
-    """The recording takes each run as it comes back, in a temporary file that replaces
-    compare.rrd only once every run is in it: Ctrl-C after the first run leaves the old
-    compare.rrd as it was and no temporary; a finished compare writes a new one."""
+    """The recording takes each run as it comes back, in a temporary file that becomes
+    compare.rrd only once every run is in it: Ctrl-C after the first run leaves no half
+    recording and no temporary (and not the last compare's, whose runs the new ones
+    replaced: test_ownership); a finished compare writes a new one."""
     import hdsim.study.compare as compare
     import hdsim.viz.recording as recording
 
@@ -207,8 +208,7 @@ def test_a_compare_stopped_after_a_run_leaves_the_last_recording_whole(tmp_path,
             "--rerun", "save", "--out", str(out)]
     assert _main(capsys, "experiments.compare", *args).returncode == 130
     assert logged == ["pi"]
-    assert (out / "compare.rrd").read_bytes() == b"the last compare's recording"
-    assert not list(out.glob(".*.hdsim-tmp"))
+    assert not (out / "compare.rrd").exists() and not list(out.glob(".*.hdsim-tmp"))
     monkeypatch.undo()
     assert _main(capsys, "experiments.compare", *args).returncode == 0
     assert (out / "compare.rrd").stat().st_size > 1000 and not list(out.glob(".*.hdsim-tmp"))
