@@ -28,6 +28,10 @@ def test_a_scheduler_lost_mid_run_is_one_line_and_exit_2(tmp_path):
     env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(Path(hdsim.__file__).parents[1]),
                                                          str(REPO_ROOT)])}
     try:
+        from distributed import Client
+
+        with Client(address, timeout=60) as client:    # the worker in before the compare starts:
+            client.wait_for_workers(1, timeout=120)    # else it says "no workers yet" first
         with err.open("w") as f:
             compare = subprocess.Popen(
                 [sys.executable, "-m", "experiments.compare", "--duration", "2", "--seeds", "4",
