@@ -73,6 +73,11 @@ def interrupt(signum, frame) -> None:
         raise KeyboardInterrupt
 
 
+def _recorded(signum, frame) -> None:
+    """The handler while the process ends after a signal: record, raise nothing."""
+    _SIGNALLED.append(signum)
+
+
 def signals_since(start: int) -> bool:
     """Whether a signal came since ``count()`` was ``start``."""
     return len(_SIGNALLED) > start
@@ -180,6 +185,9 @@ def end_process(code: int) -> int:
             print(f"note: {len(left)} thread(s) still running {THREADS_WAIT_S:g} s after the "
                   f"command ended ({names}; a Python controller's?) were not waited for",
                   file=sys.stderr)
+    for s in (signal.SIGINT, signal.SIGTERM):     # the exit handlers run to their end: a
+        if signal.getsignal(s) is interrupt:     # Ctrl-C raised in one printed a traceback;
+            signal.signal(s, _recorded)         # the watchdog still ends a stuck exit
     atexit._run_exitfuncs()
     for stream in (sys.stdout, sys.stderr):
         try:
