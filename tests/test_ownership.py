@@ -423,5 +423,5 @@ def test_a_compare_stopped_part_way_leaves_no_table_of_the_runs_before(compare_o
         compare.compare(load_config(sim={"duration": 0.2}), ["pi"], 1, compare_out, "off",
                         None, 1)
     left = set(_files(compare_out))
-    assert not left & set(compare.SUMMARY_FILES)
+    assert not left & set(compare.summary_files())
     assert "runs/pi/seed0/summary.json" in left and mine.read_bytes() == b"the user's own figure"

@@ -139,7 +139,7 @@ def _record_text(out: Path) -> str:
 def check_record(out: Path) -> None:
     """``out``'s record, if there is one, is a regular file hdsim can read: a FIFO, a device
     or a folder of that name is refused in one line (never waited on, nor replaced)."""
-    if os.path.lexists(out / RESULTS_RECORD) and os.path.exists(out / RESULTS_RECORD):
+    if os.path.exists(out / RESULTS_RECORD):         # a dangling symlink: none
         try:
             _record_text(out)
         except ConfigError as exc:

@@ -35,12 +35,18 @@ EXTRA_COLUMNS = {   # compare.csv's columns after the metrics: name → meaning 
     "failure": "why a run stopped early (it diverged, or its controller raised or returned "
                "nonsense), its scores then left empty; empty for a run that went the distance"}
 CSV_COLUMNS = ("method", "seed", "motor", *METRIC_NAMES, *EXTRA_COLUMNS)
-# what a compare writes about all its runs together (its runs' own files aside): an earlier
-# compare's are removed before the runs start, so that one stopped part-way leaves no table
-# beside runs it does not describe (config.yaml stays: it may be the --config given)
-SUMMARY_FILES = ("compare.csv", "compare.md", "verdict.json", "compare.rrd",
-                 "figures/tracking_error.png", "figures/node_count.png",
-                 "figures/learned_friction.png", "figures/pi_index_summary.png")
+TABLE_FILES = ("compare.csv", "compare.md", "verdict.json")   # the table of all its runs
+RECORDING = "compare.rrd"
+
+
+def summary_files() -> list[str]:
+    """What a compare writes about all its runs together (its runs' own files aside), inside
+    its --out: an earlier compare's are removed before the runs start, so that one stopped
+    part-way leaves no table beside runs it does not describe (config.yaml stays: it may be
+    the --config given)."""
+    from hdsim.viz.figures import COMPARISON_FIGURES, PI_SUMMARY
+
+    return [*TABLE_FILES, RECORDING, *(f"figures/{n}" for n in (*COMPARISON_FIGURES, PI_SUMMARY))]
 
 
 @names_its_file
@@ -265,10 +271,9 @@ def compare_jobs(config: Config, methods: list[str], seeds: int, out: Path, mode
 
     jobs = [Job(plant(j, seed), m, run_dir(out, m, j, seed, by_member),
                 keep=seed == base_seed and j == family[0]) for m, j, seed in keys]
-    made = run_files(jobs) + [out / n for n in ("compare.csv", "compare.md", "verdict.json",
-                                                "config.yaml")]
+    made = run_files(jobs) + [out / n for n in (*TABLE_FILES, "config.yaml")]
     if mode != "off":
-        made.append(out / "compare.rrd")
+        made.append(out / RECORDING)
     return jobs, keys, family, made
 
 
@@ -288,7 +293,7 @@ def compare(config: Config, methods: list[str], seeds: int, out: Path, mode: str
         write_csv,
         write_text,
     )
-    from hdsim.viz.figures import comparison_figures, method_figures, pi_summary
+    from hdsim.viz.figures import PI_SUMMARY, comparison_figures, method_figures, pi_summary
     if mode != "off":                # rerun: 0.3 s of imports that --rerun off does not use
         from hdsim.viz.recording import log_run, open_recording
 
@@ -304,10 +309,10 @@ def compare(config: Config, methods: list[str], seeds: int, out: Path, mode: str
     # compile up); a killed compare's temporary recording is removed here
     remove_stale_temporaries(out)
     recorded = set(results_record(out)[1])      # a compare's (the lock checked the kind)
-    for name in SUMMARY_FILES:
+    for name in summary_files():
         if name in recorded:
             (out / name).unlink(missing_ok=True)
-    with atomic_path(out / "compare.rrd") if mode != "off" else nullcontext() as rrd:
+    with atomic_path(out / RECORDING) if mode != "off" else nullcontext() as rrd:
         recording = functools.cache(lambda: None if mode == "off" else
                                     open_recording(mode, url, rrd, methods, config, "compare"))
 
@@ -350,9 +355,8 @@ def compare(config: Config, methods: list[str], seeds: int, out: Path, mode: str
     first = {m: by_key[(m, family[0], base_seed)].run for m in methods}
     made.extend(comparison_figures(first, figures, THESIS))
     record_results(out, made)
-    pi_summary([r for r in rows if not r["failure"]], methods, THESIS,
-               figures / "pi_index_summary.png")
-    replace_results(out, [*made, figures / "pi_index_summary.png"])
+    pi_summary([r for r in rows if not r["failure"]], methods, THESIS, figures / PI_SUMMARY)
+    replace_results(out, [*made, figures / PI_SUMMARY])
     print(table, end="")
     print(f"wrote {out}: {disk_summary(out)}; cache/ keeps every run for the next compare "
           "(remove it to free the space)")

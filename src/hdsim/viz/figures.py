@@ -310,11 +310,14 @@ def method_figures(run: Run, name: str, folder: Path) -> list[Path]:
     return made
 
 
+COMPARISON_FIGURES = ("tracking_error.png", "node_count.png", "learned_friction.png")
+PI_SUMMARY = "pi_index_summary.png"      # pi_summary's, in a compare's figures/
+
+
 def comparison_figures(runs: dict[str, Run], folder: Path, thesis: dict | None = None) -> list[Path]:
     """The figures that set the methods side by side: errors, node counts, learned f̂_p."""
     folder.mkdir(parents=True, exist_ok=True)
-    made = [folder / "tracking_error.png", folder / "node_count.png",
-            folder / "learned_friction.png"]
+    made = [folder / name for name in COMPARISON_FIGURES]
     tracking_errors(runs, made[0], thesis)
     node_counts(runs, made[1], thesis)
     learned_friction(runs, made[2])

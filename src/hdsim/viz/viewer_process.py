@@ -53,11 +53,16 @@ def viewer_sink(rec: rr.RecordingStream, mode: str, url: str | None) -> rr.GrpcS
     return None
 
 
+def _address(url: str) -> tuple[str, int]:
+    """(host, port) of a viewer's URL (``rerun+http://host:port/proxy``)."""
+    parsed = urlparse(url.replace("rerun+", "", 1))
+    return parsed.hostname or "127.0.0.1", parsed.port or 9876
+
+
 def listening(url: str, wait_s: float, ended=lambda: None) -> bool:
     """Whether something accepts TCP connections at the URL's host and port within wait_s,
     unless ``ended()`` says first that the viewer it waits for has exited."""
-    parsed = urlparse(url.replace("rerun+", "", 1))
-    host, port = parsed.hostname or "127.0.0.1", parsed.port or 9876
+    host, port = _address(url)
     deadline = time.monotonic() + wait_s
     while ended() is None:
         try:
@@ -74,10 +79,8 @@ def answers_grpc(url: str, wait_s: float) -> bool:
     """Whether the server at the URL's host and port answers HTTP/2's preface with its
     SETTINGS frame within ``wait_s``, as a Rerun viewer's gRPC server does at once: one that
     accepts and never answers would hold the recording's flush, and the process, for ever."""
-    parsed = urlparse(url.replace("rerun+", "", 1))
     try:
-        with socket.create_connection((parsed.hostname or "127.0.0.1", parsed.port or 9876),
-                                      timeout=wait_s) as conn:
+        with socket.create_connection(_address(url), timeout=wait_s) as conn:
             conn.sendall(_PREFACE)
             header = b""
             deadline = time.monotonic() + wait_s
